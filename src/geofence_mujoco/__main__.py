@@ -1,0 +1,7 @@
+"""``python -m geofence_mujoco``."""
+
+import sys
+
+from geofence_mujoco.cli import main
+
+sys.exit(main())

@@ -1,0 +1,91 @@
+"""``geofence-mujoco``: check a scenario's a-priori figures, or run it.
+
+Exit codes: 0 success; 1 the run or check completed but the fence was breached or the
+start is infeasible; 2 invalid input (one message naming the field, nothing written);
+3 the simulation diverged or MuJoCo warned (the run folder records it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError, SimulationError
+from geofence_mujoco.report import a_priori, format_report
+from geofence_mujoco.runner import (
+    EXIT_BREACH_OR_INFEASIBLE,
+    EXIT_INVALID_INPUT,
+    EXIT_OK,
+    EXIT_SIMULATION_ERROR,
+    run_scenario,
+)
+from geofence_mujoco.scenario import load_scenario
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="geofence-mujoco",
+        description="Möbius geofence controller on a unicycle / MuJoCo Khepera IV.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("scenario", type=Path, help="scenario YAML file")
+    common.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value, e.g. --set robot.speed=0.3 (repeatable)",
+    )
+    check = sub.add_parser("check", parents=[common], help="validate and print a-priori figures")
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    run = sub.add_parser("run", parents=[common], help="simulate and write summary, log, plots")
+    run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<name>/)")
+    run.add_argument("--no-video", action="store_true", help="skip the MP4")
+    run.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
+    run.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the console script; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario, args.overrides)
+        if args.command == "check":
+            return _check(scenario, args.json)
+        out_dir = args.out if args.out is not None else Path("runs") / scenario.name
+        outcome = run_scenario(scenario, out_dir, progress=False if args.no_progress else None)
+    except ConfigError as err:
+        print(f"error: {args.scenario}: {err}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    except InfeasibleStartError as err:
+        print(f"infeasible start: {err}", file=sys.stderr)
+        return EXIT_BREACH_OR_INFEASIBLE
+    except SimulationError as err:
+        print(f"simulation error: {err}", file=sys.stderr)
+        return EXIT_SIMULATION_ERROR
+    s = outcome.summary
+    verdict = "stayed inside the fence" if s["contained"] else "LEFT THE FENCE"
+    print(
+        f"{s['scenario']}: {verdict}; min fence margin {s['min_fence_margin_m']:.4f} m, "
+        f"final orbit error {s['final_orbit_error_m']:.4f} m, max |E|/delta_T "
+        f"{s['max_E_over_delta_T']:.3f}, saturated {100 * s['saturated_fraction']:.1f} % "
+        f"-> {outcome.out_dir}"
+    )
+    if s["status"] != "ok":
+        print(f"simulation error: {s.get('error')}", file=sys.stderr)
+    return outcome.exit_code
+
+
+def _check(scenario, as_json: bool) -> int:
+    report = a_priori(scenario)
+    print(json.dumps(report, indent=2) if as_json else format_report(report))
+    return EXIT_OK if report["feasible"] or report["prealign"] else EXIT_BREACH_OR_INFEASIBLE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

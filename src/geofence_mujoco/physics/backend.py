@@ -1,0 +1,107 @@
+"""The MuJoCo backend: the Khepera IV arena of a scenario as a :class:`~simulation.Plant`.
+
+Wheel speeds from the shared command path go to the velocity actuators as wheel angular
+speeds (v / wheel radius); MuJoCo integrates the contact dynamics at ``physics.timestep``
+for ``1 / controller.rate_hz`` per control step. The true pose is read from the ``pose``
+site (the motion-capture marker) after refreshing kinematics, so it is the pose at the end
+of the step, not one physics step old. Any MuJoCo warning or non-finite state ends the run
+with a :class:`~geofence_mujoco.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco
+import numpy as np
+
+from geofence_mujoco.errors import SimulationError
+from geofence_mujoco.physics.arena import ARENA_NAMES, ArenaSpec, compile_physics
+from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.simulation import start_pose
+from geofence_mujoco.wheels import WheelCommand
+
+WARNING_NAMES = {
+    int(value): name for name, value in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
+}
+
+
+def arena_spec(scenario: Scenario) -> ArenaSpec:
+    """The arena of a scenario: its fence, orbit, start pose, limits and video size."""
+    geo, robot = scenario.geometry, scenario.robot
+    x, y, heading = start_pose(scenario)
+    return ArenaSpec(
+        fence_center_xy_m=geo.fence.center,
+        fence_radius_m=geo.fence.radius,
+        orbit_center_xy_m=geo.orbit.center,
+        orbit_radius_m=geo.orbit.radius,
+        start_x_m=x,
+        start_y_m=y,
+        start_heading_rad=heading,
+        wheel_speed_limit_mps=robot.wheel_speed_limit,
+        timestep_s=scenario.physics.timestep,
+        offscreen_width_px=scenario.video.width,
+        offscreen_height_px=scenario.video.height,
+        wall=scenario.physics.wall,
+    )
+
+
+class PhysicsPlant:
+    """A compiled arena driven through its wheel actuators.
+
+    Attributes:
+        physics: the dm_control ``Physics`` (named access for tests and tools).
+        warnings: MuJoCo warnings seen, as ``"NAME (count)"`` strings.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.physics = compile_physics(arena_spec(scenario))
+        self.model = self.physics.model.ptr
+        self.data = self.physics.data.ptr
+        self.warnings: list[str] = []
+        n = ARENA_NAMES
+        self._radius_m = scenario.robot.wheel_radius
+        self._substeps = round(scenario.control_period_s / scenario.physics.timestep)
+        self._act_left = self.model.actuator(n.left_actuator).id
+        self._act_right = self.model.actuator(n.right_actuator).id
+        self._site = self.model.site(n.pose_site).id
+        self._dof_left = int(self.model.joint(n.left_wheel_joint).dofadr[0])
+        self._dof_right = int(self.model.joint(n.right_wheel_joint).dofadr[0])
+
+    def pose(self) -> tuple[float, float, float]:
+        """(x, y, heading) of the pose site [m, m, rad]."""
+        pos = self.data.site_xpos[self._site]
+        rot = self.data.site_xmat[self._site]
+        return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+
+    def wheel_speeds(self) -> tuple[float, float]:
+        """Wheel surface speeds omega_wheel * radius [m/s]."""
+        qvel = self.data.qvel
+        return float(qvel[self._dof_left]) * self._radius_m, float(qvel[self._dof_right]) * self._radius_m
+
+    def apply(self, command: WheelCommand) -> None:
+        """Set the velocity actuators' targets [rad/s]."""
+        self.data.ctrl[self._act_left] = command.v_left_mps / self._radius_m
+        self.data.ctrl[self._act_right] = command.v_right_mps / self._radius_m
+
+    def advance(self, duration_s: float) -> None:
+        """Step the physics for one control period and check its health."""
+        mujoco.mj_step(self.model, self.data, nstep=self._substeps)
+        mujoco.mj_kinematics(self.model, self.data)
+        self._check_health()
+
+    def qpos(self) -> np.ndarray:
+        """A copy of the generalised positions (for video frames)."""
+        return self.data.qpos.copy()
+
+    def _check_health(self) -> None:
+        counts = self.data.warning.number
+        if counts.any():
+            self.warnings = [f"{WARNING_NAMES.get(i, str(i))} ({int(c)})" for i, c in enumerate(counts) if c]
+            raise SimulationError(f"MuJoCo warned at t = {self.data.time:.3f} s: {', '.join(self.warnings)}")
+        if not np.isfinite(self.data.qpos).all() or not np.isfinite(self.data.qvel).all():
+            self.warnings = ["non-finite state"]
+            raise SimulationError(f"non-finite MuJoCo state at t = {self.data.time:.3f} s")

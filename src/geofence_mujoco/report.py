@@ -1,0 +1,120 @@
+"""The a-priori figures of a scenario, as printed by ``geofence-mujoco check``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geofence_mujoco.bounds import thm6_bounds
+from geofence_mujoco.feasibility import heading_window
+from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.simulation import make_law, start_pose
+
+
+def barrier_time_constant(delta_T: float, kappa: float) -> float:
+    """2 delta_T^2 / kappa: the decay time of |E| near the orbit [s].
+
+    From eq. ``error_transformed_plane_dot`` with eq. ``control_law_transformed``,
+    E_dot = -kappa <E, e^{i gamma}> / (delta_T^2 - |E|^2) e^{i gamma}: E shrinks along the
+    turning heading at rate kappa / delta_T^2, on average half of it over a turn.
+    """
+    return 2.0 * delta_T * delta_T / kappa
+
+
+KAPPA_NOTE = (
+    "kappa acts in the transformed plane: the same kappa behaves differently for every "
+    "geometry; choose it from the barrier time constant, kappa = 2 delta_T^2 / tau"
+)
+
+
+def a_priori(scenario: Scenario) -> dict[str, Any]:
+    """Roots, delta_T, |E(0)|, feasibility, heading window and the thm6 omega bound."""
+    law = make_law(scenario)
+    g = law.geometry
+    x, y, heading = start_pose(scenario)
+    state = law.transformed_state(x, y, heading)
+    error0 = float(abs(state.error))
+    feasible = error0 < law.delta_T
+    window = heading_window(law, x, y)
+    robot = scenario.robot
+    # Largest |omega| the wheels allow while keeping speed v: v + (d_w / 2)|omega| <= limit.
+    omega_wheel_max = 2.0 * (robot.wheel_speed_limit - robot.speed) / robot.wheel_separation
+    report: dict[str, Any] = {
+        "scenario": scenario.name,
+        "backend": scenario.backend,
+        "lambda": g.lam,
+        "mu": g.mu,
+        "alpha_s": g.roots.alpha_s,
+        "alpha_l": g.roots.alpha_l,
+        "root": g.root,
+        "alpha": g.alpha,
+        "sigma": law.sigma,
+        "sign_delta": g.sign_delta,
+        "direction": scenario.geometry.orbit.direction,
+        "orbit_image_radius": g.orbit_image_radius,
+        "fence_image_radius": g.fence_image_radius,
+        "delta_T": law.delta_T,
+        "fence_margin_m": scenario.controller.fence_margin,
+        "rho0": [float(state.rho.real), float(state.rho.imag)],
+        "gamma0_deg": math.degrees(math.atan2(state.heading_unit.imag, state.heading_unit.real)),
+        "E0": error0,
+        "feasible": feasible,
+        "heading_deg": scenario.robot.start.heading_deg,
+        "heading_window_deg": window.intervals_deg(),
+        "heading_window_width_deg": math.degrees(window.width_rad),
+        "best_heading_deg": math.degrees(window.best_heading_rad),
+        "prealign": scenario.robot.prealign,
+        "omega_bound": None,
+        "omega_bound_tight": None,
+        "omega_wheel_max_radps": omega_wheel_max,
+        "omega_bound_fits_wheels": None,
+        "E_bound": None,
+        "position_bound": None,
+        "steady_state_omega_radps": robot.speed / scenario.geometry.orbit.radius,
+        "kappa": scenario.controller.kappa,
+        "barrier_time_constant_s": barrier_time_constant(law.delta_T, scenario.controller.kappa),
+        "kappa_note": KAPPA_NOTE,
+    }
+    if feasible:
+        b = thm6_bounds(law, x, y, heading)
+        report.update(
+            omega_bound=b.omega_max_radps,
+            omega_bound_tight=b.omega_max_tight_radps,
+            omega_bound_fits_wheels=b.omega_max_radps <= omega_wheel_max,
+            E_bound=b.error_abs_max,
+            position_bound={"center": list(b.position_center_xy_m), "radius": b.position_radius_m},
+        )
+    return report
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """Human-readable lines of :func:`a_priori`."""
+    window = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["heading_window_deg"]) or "none"
+    lines = [
+        f"scenario           {report['scenario']} ({report['backend']} backend)",
+        f"standard form      lambda = {report['lambda']:.6g}, mu = {report['mu']:.6g}",
+        f"roots              alpha_s = {report['alpha_s']:.6g}, alpha_l = {report['alpha_l']:.6g}",
+        f"chosen             {report['root']} root: alpha = {report['alpha']:.6g}, "
+        f"sigma = {report['sigma']:.6g} ({report['direction']})",
+        f"images             |w| = {report['orbit_image_radius']:.6g} (orbit), "
+        f"{report['fence_image_radius']:.6g} (fence)",
+        f"delta_T            {report['delta_T']:.6g}",
+        f"|E(0)|             {report['E0']:.6g} -> {'feasible' if report['feasible'] else 'INFEASIBLE'}",
+        f"heading window     {window} deg (width {report['heading_window_width_deg']:.2f}, "
+        f"best {report['best_heading_deg']:.2f}, start {report['heading_deg']:g})",
+    ]
+    if report["feasible"]:
+        fits = "fits" if report["omega_bound_fits_wheels"] else "does NOT fit"
+        lines.append(
+            f"thm6 |omega| bound {report['omega_bound']:.6g} rad/s "
+            f"(tight {report['omega_bound_tight']:.6g}); "
+            f"{fits} the wheels (max {report['omega_wheel_max_radps']:.6g} rad/s at this speed)"
+        )
+    elif report["prealign"]:
+        lines.append("pre-alignment      on: the robot will first turn in place to the best heading")
+    lines.append(
+        f"barrier time       2 delta_T^2 / kappa = {report['barrier_time_constant_s']:.3g} s "
+        "(decay time of |E| near the orbit)"
+    )
+    lines.append(f"note               {report['kappa_note']}")
+    return "\n".join(lines)

@@ -1,0 +1,236 @@
+"""From loop arrays to the run's products: derived log columns, ``summary.json``, ``log.csv``.
+
+Containment and the paper's guarantees are judged on the TRUE pose; the ``*_meas`` columns
+and ``E_meas_abs`` show what the controller saw. Derived columns are computed vectorised
+after the run, off the control loop's hot path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geofence_mujoco.bounds import thm6_bounds
+from geofence_mujoco.control import MobiusLaw
+from geofence_mujoco.feasibility import initial_error
+from geofence_mujoco.geometry import Circle
+from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.simulation import PHASE_LAW, LoopResult, start_pose
+
+FINAL_WINDOW_SHARE = 0.10
+"""final_orbit_error_m is the max |orbit error| over this last share of the run [-]."""
+BOUND_RTOL = 1e-6
+"""Relative slack when checking the thm6 bounds against a simulated run [-]."""
+SATURATION_TOL_MPS = 1e-9
+"""A wheel within this of its limit counts as at its limit [m/s]."""
+
+CSV_COLUMNS = (
+    "t", "phase", "x", "y", "heading_rad", "x_meas", "y_meas", "heading_meas_rad",
+    "omega_cmd", "v_left_mps", "v_right_mps", "v_left_meas_mps", "v_right_meas_mps",
+    "saturated", "E_abs", "E_meas_abs", "clamped", "delta_T", "fence_margin_m",
+    "body_margin_m", "orbit_error_m", "e_abs", "rho_x", "rho_y",
+)  # fmt: skip
+_INTEGER_COLUMNS = frozenset({"phase", "saturated", "clamped"})
+
+
+def derive_columns(scenario: Scenario, law: MobiusLaw, loop: LoopResult) -> dict[str, np.ndarray]:
+    """Add the true-state columns of :data:`CSV_COLUMNS` to the loop's arrays."""
+    cols = dict(loop.columns)
+    x, y, heading = cols["x"], cols["y"], cols["heading_rad"]
+    z = x + 1j * y
+    state = law.transformed_state(x, y, heading)
+    geo = scenario.geometry
+    fence = Circle(geo.fence.center, geo.fence.radius)
+    orbit_center = complex(*geo.orbit.center)
+    direction_sign = 1.0 if geo.orbit.direction == "ccw" else -1.0
+    cols["E_abs"] = np.abs(state.error)
+    cols["delta_T"] = np.full_like(x, law.delta_T)
+    cols["fence_margin_m"] = fence.margin(z)
+    cols["body_margin_m"] = cols["fence_margin_m"] - scenario.robot.body_radius
+    cols["orbit_error_m"] = np.abs(z - orbit_center) - geo.orbit.radius
+    # eq. ``error`` in world units: e = (r - c_d) +- i r_d e^{i theta}
+    cols["e_abs"] = np.abs(z - orbit_center + 1j * direction_sign * geo.orbit.radius * np.exp(1j * heading))
+    cols["rho_x"], cols["rho_y"] = state.rho.real, state.rho.imag
+    return cols
+
+
+def convergence_time(t: np.ndarray, orbit_error_m: np.ndarray, tol_m: float) -> float | None:
+    """First time after which |orbit error| stays below ``tol_m``; None if it never does."""
+    outside = np.flatnonzero(np.abs(orbit_error_m) >= tol_m)
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == t.size - 1:
+        return None
+    return float(t[outside[-1] + 1])
+
+
+def summarize(
+    scenario: Scenario,
+    law: MobiusLaw,
+    loop: LoopResult,
+    cols: dict[str, np.ndarray],
+    *,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The ``summary.json`` mapping (keys of DESIGN.md section 2 and more)."""
+    robot, ctrl = scenario.robot, scenario.controller
+    t = cols["t"]
+    n = t.size
+    final = slice(min(n - 1, math.floor(n * (1.0 - FINAL_WINDOW_SHARE))), n)
+    law_rows = cols["phase"] == PHASE_LAW
+    wheel_abs = np.maximum(np.abs(cols["v_left_mps"]), np.abs(cols["v_right_mps"]))
+    at_limit = wheel_abs >= robot.wheel_speed_limit - SATURATION_TOL_MPS
+    x0, y0, h0 = start_pose(scenario)
+    conv_t = convergence_time(t, cols["orbit_error_m"], ctrl.convergence_tol)
+    summary: dict[str, Any] = {
+        "scenario": scenario.name,
+        "backend": scenario.backend,
+        "seed": scenario.sensors.seed,
+        "duration_s": float(n * scenario.control_period_s),
+        "root": ctrl.root,
+        "direction": scenario.geometry.orbit.direction,
+        "alpha": law.geometry.alpha,
+        "sigma": law.sigma,
+        "delta_T": law.delta_T,
+        "E0": initial_error(law, x0, y0, h0),
+        "contained": bool(np.all(cols["fence_margin_m"] > 0.0)),
+        "body_contained": bool(np.all(cols["body_margin_m"] > 0.0)),
+        "min_fence_margin_m": float(np.min(cols["fence_margin_m"])),
+        "min_body_margin_m": float(np.min(cols["body_margin_m"])),
+        "fence_margin_m": ctrl.fence_margin,
+        "final_orbit_error_m": float(np.max(np.abs(cols["orbit_error_m"][final]))),
+        "converged": bool(float(np.max(np.abs(cols["orbit_error_m"][final]))) < ctrl.convergence_tol),
+        "convergence_time_s": conv_t,
+        "max_E_over_delta_T": float(np.max(cols["E_abs"][law_rows]) / law.delta_T)
+        if law_rows.any()
+        else None,
+        "max_E_meas_over_delta_T": float(np.nanmax(cols["E_meas_abs"]) / law.delta_T)
+        if law_rows.any()
+        else None,
+        "clamped_steps": int(np.sum(cols["clamped"])),
+        "saturated_fraction": float(np.mean(at_limit)),
+        "max_wheel_speed_mps": float(np.max(wheel_abs)),
+        "max_abs_omega_cmd_radps": float(np.max(np.abs(cols["omega_cmd"]))),
+        "prealigned": loop.prealign_time_s > 0.0,
+        "prealign_time_s": loop.prealign_time_s,
+        "thm6": thm6_check(law, cols) if law_rows.any() else None,
+        "wall_time_s": loop.wall_time_s,
+        "realtime_factor": float(n * scenario.control_period_s / max(loop.wall_time_s, 1e-12)),
+        "status": "ok",
+        "warnings": [],
+    }
+    summary.update(extra or {})
+    return summary
+
+
+def thm6_check(law: MobiusLaw, cols: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Theorem ``thm6`` bounds from the first law step, and whether the run kept them.
+
+    They are guaranteed for the continuous, noise-free, unsaturated law; a sampled,
+    noisy or saturated run may exceed them, which is what this reports.
+    """
+    law_rows = np.flatnonzero(cols["phase"] == PHASE_LAW)
+    k0 = law_rows[0]
+    x, y, heading = cols["x"][k0], cols["y"][k0], cols["heading_rad"][k0]
+    try:
+        bounds = thm6_bounds(law, float(x), float(y), float(heading))
+    except ValueError as err:
+        return {"applicable": False, "reason": str(err)}
+    sl = slice(k0, None)
+    z = cols["x"][sl] + 1j * cols["y"][sl]
+    center = complex(*bounds.position_center_xy_m)
+    slack = 1.0 + BOUND_RTOL
+    max_error = float(np.max(cols["E_abs"][sl]))
+    max_omega = float(np.max(np.abs(cols["omega_cmd"][sl])))
+    max_dist = float(np.max(np.abs(z - center)))
+    return {
+        "applicable": True,
+        "Theta": bounds.theta_ratio,
+        "E_bound": bounds.error_abs_max,
+        "max_E": max_error,
+        "E_bound_held": max_error <= bounds.error_abs_max * slack,
+        "omega_bound_radps": bounds.omega_max_radps,
+        "omega_bound_tight_radps": bounds.omega_max_tight_radps,
+        "max_abs_omega_radps": max_omega,
+        "omega_bound_held": max_omega <= bounds.omega_max_radps * slack,
+        "position_bound_center_xy_m": list(bounds.position_center_xy_m),
+        "position_bound_radius_m": bounds.position_radius_m,
+        "position_bound_held": max_dist <= bounds.position_radius_m * slack,
+    }
+
+
+def write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
+    """One row per control step, the columns of :data:`CSV_COLUMNS`, fixed precision."""
+    with path.open("w", encoding="utf-8", newline="\n") as fh:
+        fh.write(",".join(CSV_COLUMNS) + "\n")
+        formats = ["%d" if c in _INTEGER_COLUMNS else "%.10g" for c in CSV_COLUMNS]
+        data = np.column_stack([cols[c] for c in CSV_COLUMNS])
+        np.savetxt(fh, data, fmt=formats, delimiter=",")
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Pretty JSON; NaN and infinity become null so any JSON reader accepts the file."""
+    path.write_text(json.dumps(_finite(data), indent=2) + "\n", encoding="utf-8")
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+@contextmanager
+def atomic_directory(target: Path) -> Iterator[Path]:
+    """Yield a temporary folder that replaces ``target`` only if the block succeeds.
+
+    A failed run therefore leaves no half-written folder, and an older complete run at
+    ``target`` is kept until the new one is ready.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = target.with_name(f".{target.name}.old-{os.getpid()}")
+        os.replace(target, old)
+    os.replace(staging, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def make_progress(total_steps: int, label: str, enabled: bool) -> Callable[[int, float], None] | None:
+    """A tqdm progress callback for the loop, or None when output is not a terminal."""
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total_steps, desc=label, unit="step", leave=False, mininterval=0.5)
+
+    def update(step: int, _t: float) -> None:
+        bar.update(1)
+        if step == total_steps - 1:
+            bar.close()
+
+    return update

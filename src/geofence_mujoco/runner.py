@@ -1,0 +1,96 @@
+"""One scenario end to end: plant, loop, products in an atomically written run folder."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from geofence_mujoco.errors import SimulationError
+from geofence_mujoco.kinematic import UnicyclePlant
+from geofence_mujoco.plots import plot_run
+from geofence_mujoco.runlog import (
+    atomic_directory,
+    derive_columns,
+    make_progress,
+    summarize,
+    write_csv,
+    write_json,
+)
+from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.simulation import Plant, check_start, make_law, run_loop, start_pose
+
+EXIT_OK = 0
+EXIT_BREACH_OR_INFEASIBLE = 1
+EXIT_INVALID_INPUT = 2
+EXIT_SIMULATION_ERROR = 3
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a run produced."""
+
+    summary: dict[str, Any]
+    out_dir: Path | None
+    exit_code: int
+
+
+def make_plant(scenario: Scenario) -> Plant:
+    """The backend named by ``scenario.backend``, placed at the start pose."""
+    x, y, heading = start_pose(scenario)
+    if scenario.backend == "kinematic":
+        return UnicyclePlant(x, y, heading, scenario.robot.wheel_separation)
+    from geofence_mujoco.physics.backend import PhysicsPlant
+
+    return PhysicsPlant(scenario)
+
+
+def run_scenario(
+    scenario: Scenario,
+    out_dir: Path | None,
+    *,
+    progress: bool | None = None,
+    write_plots: bool = True,
+) -> RunOutcome:
+    """Simulate ``scenario`` and, if ``out_dir`` is given, write its products there.
+
+    Raises:
+        ConfigError: invalid geometry for the controller.
+        InfeasibleStartError: infeasible start without ``robot.prealign``.
+    """
+    law = make_law(scenario)
+    prealign = check_start(scenario, law)
+    plant = make_plant(scenario)
+    show = sys.stderr.isatty() if progress is None else progress
+    on_step = make_progress(scenario.n_control_steps, scenario.name, show)
+    status, message = "ok", None
+    try:
+        loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step)
+    except SimulationError as err:
+        if err.partial is None or len(err.partial.columns["t"]) == 0:
+            raise
+        loop, status, message = err.partial, "simulation_error", str(err)
+    cols = derive_columns(scenario, law, loop)
+    warnings = list(getattr(plant, "warnings", []))
+    summary = summarize(scenario, law, loop, cols, extra={"status": status, "warnings": warnings})
+    if message:
+        summary["error"] = message
+    exit_code = EXIT_OK
+    if status != "ok":
+        exit_code = EXIT_SIMULATION_ERROR
+    elif not summary["contained"]:
+        exit_code = EXIT_BREACH_OR_INFEASIBLE
+    summary["exit_code"] = exit_code
+    if out_dir is not None:
+        with atomic_directory(out_dir) as staging:
+            write_csv(staging / "log.csv", cols)
+            write_json(staging / "summary.json", summary)
+            (staging / "scenario.yaml").write_text(
+                yaml.safe_dump(scenario.to_dict(), sort_keys=False), encoding="utf-8"
+            )
+            if write_plots:
+                plot_run(scenario, law, cols, staging)
+    return RunOutcome(summary, out_dir, exit_code)

@@ -1,0 +1,409 @@
+"""Scenario YAML, version 1: loading, ``--set`` overrides and validation.
+
+Every section is a frozen dataclass whose fields carry their own check; the loader walks
+the YAML mapping, rejects unknown keys with a "did you mean" suggestion and reports the
+first bad value as one :class:`~geofence_mujoco.errors.ConfigError` naming the dotted field,
+the value and what is allowed. YAML is read with ``yaml.safe_load`` only. Units are SI,
+angles are degrees in the file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import re
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from geofence_mujoco.errors import ConfigError
+
+SCHEMA_VERSION = 1
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+MAX_VIDEO_SIDE_PX = 3840
+MIN_VIDEO_SIDE_PX = 64
+
+
+# --- field checkers ---------------------------------------------------------------------
+
+
+def _number(value: Any, path: str, what: str, allow_inf: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+        raise ConfigError(path, value, f"must be {what}")
+    if math.isinf(value) and not (allow_inf and value > 0):
+        raise ConfigError(path, value, f"must be {what}")
+    return float(value)
+
+
+def _num(
+    default: Any = dataclasses.MISSING,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    le: float | None = None,
+    unit: str = "",
+    allow_inf: bool = False,
+) -> Any:
+    parts = []
+    if gt is not None:
+        parts.append(f"> {gt:g}")
+    if ge is not None:
+        parts.append(f">= {ge:g}")
+    if le is not None:
+        parts.append(f"<= {le:g}")
+    what = (
+        ("a number" if allow_inf else "a finite number")
+        + (" " + " and ".join(parts) if parts else "")
+        + (" or .inf" if allow_inf else "")
+        + (f" [{unit}]" if unit else "")
+    )
+
+    def check(value: Any, path: str) -> float:
+        x = _number(value, path, what, allow_inf)
+        if (
+            (gt is not None and not x > gt)
+            or (ge is not None and not x >= ge)
+            or (le is not None and not x <= le)
+        ):
+            raise ConfigError(path, value, f"must be {what}")
+        return x
+
+    return _spec(default, check)
+
+
+def _int(default: Any = dataclasses.MISSING, *, ge: int = 0) -> Any:
+    def check(value: Any, path: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < ge:
+            raise ConfigError(path, value, f"must be an integer >= {ge}")
+        return int(value)
+
+    return _spec(default, check)
+
+
+def _flag(default: Any = dataclasses.MISSING) -> Any:
+    def check(value: Any, path: str) -> bool:
+        if not isinstance(value, bool):
+            raise ConfigError(path, value, "must be true or false")
+        return value
+
+    return _spec(default, check)
+
+
+def _choice(default: Any, options: tuple[str, ...]) -> Any:
+    def check(value: Any, path: str) -> str:
+        if value not in options:
+            hint = _did_you_mean(value, options) if isinstance(value, str) else ""
+            raise ConfigError(path, value, f"must be one of {list(options)}{hint}")
+        return value
+
+    return _spec(default, check)
+
+
+def _xy(default: Any = dataclasses.MISSING) -> Any:
+    def check(value: Any, path: str) -> tuple[float, float]:
+        if not isinstance(value, list | tuple) or len(value) != 2:
+            raise ConfigError(path, value, "must be a list of two numbers [x, y] [m]")
+        return tuple(_number(v, path, "a list of two finite numbers [x, y] [m]") for v in value)
+
+    return _spec(default, check)
+
+
+def _name(default: Any = dataclasses.MISSING) -> Any:
+    def check(value: Any, path: str) -> str:
+        if not isinstance(value, str) or not NAME_PATTERN.match(value):
+            raise ConfigError(path, value, "must be a name of letters, digits, '_', '.', '-' (no spaces)")
+        return value
+
+    return _spec(default, check)
+
+
+def _spec(default: Any, check: typing.Callable[[Any, str], Any]) -> Any:
+    return field(default=default, metadata={"check": check})
+
+
+def _did_you_mean(word: str, options: typing.Iterable[str]) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+# --- sections ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrbitSpec:
+    """The desired circle C."""
+
+    center: tuple[float, float] = _xy()
+    radius: float = _num(gt=0.0, unit="m")
+    direction: str = _choice("ccw", ("ccw", "cw"))
+
+
+@dataclass(frozen=True, kw_only=True)
+class FenceSpec:
+    """The geofence C'."""
+
+    center: tuple[float, float] = _xy()
+    radius: float = _num(gt=0.0, unit="m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class GeometrySpec:
+    """Orbit and fence in the world frame."""
+
+    orbit: OrbitSpec
+    fence: FenceSpec
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartSpec:
+    """Initial pose."""
+
+    x: float = _num(unit="m")
+    y: float = _num(unit="m")
+    heading_deg: float = _num(ge=-360.0, le=360.0, unit="deg")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotSpec:
+    """The robot and its drive (defaults: Khepera IV, K-Team ``kb_khepera4.h``)."""
+
+    start: StartSpec
+    speed: float = _num(gt=0.0, unit="m/s")
+    wheel_speed_limit: float = _num(0.814, gt=0.0, unit="m/s", allow_inf=True)
+    saturation: str = _choice("clip", ("clip", "scale", "turn_priority"))
+    wheel_separation: float = _num(0.1054, gt=0.0, unit="m")
+    wheel_radius: float = _num(0.021, gt=0.0, unit="m")
+    body_radius: float = _num(0.0704, ge=0.0, unit="m")
+    prealign: bool = _flag(False)
+
+    def __post_init__(self) -> None:
+        if self.speed >= self.wheel_speed_limit:
+            raise ConfigError(
+                "speed",
+                self.speed,
+                f"must be below robot.wheel_speed_limit = {self.wheel_speed_limit:g} m/s "
+                "(otherwise both wheels saturate at every step)",
+            )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerSpec:
+    """The Möbius barrier law and its loop."""
+
+    kappa: float = _num(gt=0.0)
+    root: str = _choice("small", ("small", "large"))
+    rate_hz: float = _num(100.0, gt=0.0, le=10000.0, unit="Hz")
+    law: str = _choice("mobius", ("mobius",))
+    fence_margin: float = _num(0.0, ge=0.0, unit="m")
+    barrier_floor: float = _num(1e-3, gt=0.0, le=0.5)
+    convergence_tol: float = _num(0.02, gt=0.0, unit="m")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SensorsSpec:
+    """Pose measurement noise (motion-capture-like)."""
+
+    position_noise_std: float = _num(0.0, ge=0.0, le=1.0, unit="m")
+    heading_noise_std_deg: float = _num(0.0, ge=0.0, le=90.0, unit="deg")
+    seed: int = _int(0)
+    latency_steps: int = _int(0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class VideoSpec:
+    """MP4 output."""
+
+    enabled: bool = _flag(True)
+    fps: float = _num(30.0, gt=0.0, le=240.0, unit="frames/s")
+    width: int = _int(1280, ge=MIN_VIDEO_SIDE_PX)
+    height: int = _int(720, ge=MIN_VIDEO_SIDE_PX)
+    camera: str = _choice("top", ("top", "track"))
+    layout: str = _choice("single", ("single", "side_by_side", "pip"))
+    quality: str = _choice("fast", ("fast", "high"))
+    transformed_inset: bool = _flag(True)
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            value = getattr(self, name)
+            if value > MAX_VIDEO_SIDE_PX or value % 2:
+                raise ConfigError(
+                    name,
+                    value,
+                    f"must be an even integer in [{MIN_VIDEO_SIDE_PX}, {MAX_VIDEO_SIDE_PX}] [px]",
+                )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PhysicsSpec:
+    """MuJoCo settings (physics backend only)."""
+
+    timestep: float = _num(0.002, gt=0.0, le=0.01, unit="s")
+    wall: bool = _flag(False)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A whole scenario file (version 1)."""
+
+    name: str = _name()
+    geometry: GeometrySpec
+    robot: RobotSpec
+    controller: ControllerSpec
+    backend: str = _choice("physics", ("physics", "kinematic"))
+    duration: float = _num(gt=0.0, le=3600.0, unit="s")
+    version: int = _int(SCHEMA_VERSION, ge=SCHEMA_VERSION)
+    sensors: SensorsSpec = field(default_factory=SensorsSpec)
+    video: VideoSpec = field(default_factory=VideoSpec)
+    physics: PhysicsSpec = field(default_factory=PhysicsSpec)
+
+    def __post_init__(self) -> None:
+        if self.version != SCHEMA_VERSION:
+            raise ConfigError("version", self.version, f"must be {SCHEMA_VERSION}")
+        if self.backend == "physics" and math.isinf(self.robot.wheel_speed_limit):
+            raise ConfigError(
+                "robot.wheel_speed_limit",
+                self.robot.wheel_speed_limit,
+                "must be finite on the physics backend (it is the actuators' control range)",
+            )
+        if self.backend == "physics":
+            ratio = 1.0 / (self.controller.rate_hz * self.physics.timestep)
+            if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+                raise ConfigError(
+                    "controller.rate_hz",
+                    self.controller.rate_hz,
+                    f"must divide the physics rate 1/physics.timestep = {1.0 / self.physics.timestep:g} Hz",
+                )
+        start = complex(self.robot.start.x, self.robot.start.y)
+        fence = self.geometry.fence
+        if abs(start - complex(*fence.center)) >= fence.radius:
+            raise ConfigError(
+                "robot.start",
+                {"x": self.robot.start.x, "y": self.robot.start.y},
+                f"must lie strictly inside the fence (centre {list(fence.center)}, "
+                f"radius {fence.radius:g} m)",
+            )
+        if self.controller.fence_margin >= fence.radius:
+            raise ConfigError(
+                "controller.fence_margin",
+                self.controller.fence_margin,
+                f"must be smaller than geometry.fence.radius = {fence.radius:g} m",
+            )
+
+    @property
+    def control_period_s(self) -> float:
+        """1 / controller.rate_hz [s]."""
+        return 1.0 / self.controller.rate_hz
+
+    @property
+    def n_control_steps(self) -> int:
+        """Number of control steps in ``duration``."""
+        return max(1, round(self.duration * self.controller.rate_hz))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The validated scenario as plain data (tuples become lists), e.g. for JSON."""
+        return _plain(dataclasses.asdict(self))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+# --- loading ----------------------------------------------------------------------------
+
+
+def _build(cls: type, data: Any, path: str) -> Any:
+    if not isinstance(data, dict):
+        raise ConfigError(path or "scenario", data, "must be a mapping of keys to values")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            where = f"{path}.{key}" if path else str(key)
+            raise ConfigError(
+                where,
+                data[key],
+                f"unknown key; allowed: {sorted(fields)}{_did_you_mean(str(key), fields)}",
+            )
+    kwargs: dict[str, Any] = {}
+    for name, f in fields.items():
+        where = f"{path}.{name}" if path else name
+        kind = hints[name]
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ConfigError(where, None, "is required but missing")
+            if dataclasses.is_dataclass(kind):
+                kwargs[name] = _build(kind, {}, where)
+            continue
+        if dataclasses.is_dataclass(kind):
+            kwargs[name] = _build(kind, data[name], where)
+        else:
+            kwargs[name] = f.metadata["check"](data[name], where)
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:
+        raise err.prefixed(path) from None
+
+
+def apply_overrides(data: dict[str, Any], overrides: typing.Iterable[str]) -> dict[str, Any]:
+    """Apply ``dotted.key=value`` strings (values parsed as YAML) to a raw scenario mapping."""
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError("--set", item, "must look like dotted.key=value, e.g. robot.speed=0.3")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError:
+            value = raw
+        node = data
+        parts = key.strip().split(".")
+        for i, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(".".join(parts[: i + 1]), child, "is not a section; cannot set a key in it")
+            node = child
+        node[parts[-1]] = value
+    return data
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping with ``yaml.safe_load``; ConfigError on a missing or bad file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError("scenario", str(p), "file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError("scenario", str(p), f"cannot be read ({err.__class__.__name__})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(err, "problem", None) or "syntax error"
+        raise ConfigError("scenario", str(p), f"is not valid YAML{where}: {problem}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError("scenario", str(p), "must be a YAML mapping (key: value lines)")
+    return data
+
+
+def parse_scenario(data: dict[str, Any], default_name: str = "scenario") -> Scenario:
+    """Validate a raw mapping into a :class:`Scenario`."""
+    data = dict(data)
+    data.setdefault("name", default_name)
+    return _build(Scenario, data, "")
+
+
+def load_scenario(path: str | Path, overrides: typing.Iterable[str] = ()) -> Scenario:
+    """Read, override and validate a scenario file."""
+    data = apply_overrides(read_yaml(path), overrides)
+    return parse_scenario(data, default_name=Path(path).stem)

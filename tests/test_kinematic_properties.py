@@ -1,0 +1,97 @@
+"""Property tests on the ideal unicycle: containment, the barrier, thm6 and convergence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from conftest import scenario_dict
+from geofence_mujoco.feasibility import heading_window
+from geofence_mujoco.runner import run_scenario
+from geofence_mujoco.scenario import parse_scenario
+from geofence_mujoco.simulation import make_law
+
+BARRIER_TIME_CONSTANT_S = 5.0
+
+
+@st.composite
+def feasible_scenarios(draw):
+    """A random geometry (any centre, size, rotation, root, direction) and a feasible start."""
+    rd = draw(st.floats(0.3, 3.0))
+    lam = draw(st.floats(0.05, 0.8))
+    gap = draw(st.floats(0.1, 1.0))
+    angle = draw(st.floats(-math.pi, math.pi))
+    c = complex(draw(st.floats(-3, 3)), draw(st.floats(-3, 3)))
+    fc = c + lam * rd * complex(math.cos(angle), math.sin(angle))
+    radius = rd * (1 + lam + gap)
+    data = scenario_dict(
+        duration=60.0,
+        geometry={
+            "orbit": {
+                "center": [c.real, c.imag],
+                "radius": rd,
+                "direction": draw(st.sampled_from(["ccw", "cw"])),
+            },
+            "fence": {"center": [fc.real, fc.imag], "radius": radius},
+        },
+        robot={"speed": 0.5 * rd},
+        controller={"root": draw(st.sampled_from(["small", "large"])), "rate_hz": 200},
+    )
+    start = fc + radius * math.sqrt(draw(st.floats(0.0, 0.95))) * complex(
+        math.cos(a := draw(st.floats(-math.pi, math.pi))), math.sin(a)
+    )
+    data["robot"]["start"] = {"x": start.real, "y": start.imag, "heading_deg": 0.0}
+    law = make_law(parse_scenario(data))
+    window = heading_window(law, start.real, start.imag)
+    assume(window.width_rad > 0.0)
+    heading = window.best_heading_rad + draw(st.floats(-0.45, 0.45)) * window.width_rad
+    data["robot"]["start"]["heading_deg"] = math.degrees(heading)
+    # kappa from the barrier's time constant 2 delta_T^2 / kappa (see README)
+    data["controller"]["kappa"] = 2.0 * law.delta_T**2 / BARRIER_TIME_CONSTANT_S
+    return parse_scenario(data)
+
+
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(feasible_scenarios())
+def test_kinematic_run_stays_inside_keeps_the_barrier_and_converges(scenario):
+    s = run_scenario(scenario, None, progress=False).summary
+    assert s["contained"], s
+    assert s["max_E_over_delta_T"] < 1.0
+    assert s["clamped_steps"] == 0
+    thm6 = s["thm6"]
+    assert thm6["applicable"]
+    assert thm6["E_bound_held"] and thm6["omega_bound_held"] and thm6["position_bound_held"], thm6
+    assert s["final_orbit_error_m"] < 0.01 * scenario.geometry.orbit.radius, s
+
+
+def test_paper_run_converges_to_v_over_r_and_lyapunov_decreases():
+    scenario = parse_scenario(scenario_dict(duration=40.0, controller={"rate_hz": 1000}))
+    outcome = run_scenario(scenario, None, progress=False)
+    s = outcome.summary
+    assert s["contained"] and s["converged"]
+    assert s["final_orbit_error_m"] < 1e-4
+    assert s["max_E_over_delta_T"] == pytest.approx(s["E0"] / s["delta_T"], rel=1e-6)
+
+
+@pytest.mark.parametrize("root", ["small", "large"])
+def test_barrier_never_increases_on_the_ideal_unicycle(root):
+    """S(t) is non-increasing (eq. Lyapunov_function_derivative_new) up to sampling error."""
+    from geofence_mujoco.runlog import derive_columns
+    from geofence_mujoco.runner import make_plant
+    from geofence_mujoco.simulation import check_start, run_loop
+
+    scenario = parse_scenario(scenario_dict(controller={"root": root, "rate_hz": 2000}, duration=15.0))
+    law = make_law(scenario)
+    loop = run_loop(scenario, law, make_plant(scenario), prealign=check_start(scenario, law))
+    cols = derive_columns(scenario, law, loop)
+    barrier = law.barrier(cols["E_abs"])
+    assert np.max(np.diff(barrier)) < 1e-6
+    assert barrier[-1] < 0.1 * barrier[0]
