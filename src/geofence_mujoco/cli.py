@@ -46,6 +46,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<name>/)")
     run.add_argument("--no-video", action="store_true", help="skip the MP4")
     run.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
+    run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
     run.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     return parser
 
@@ -57,8 +58,17 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(args.scenario, args.overrides)
         if args.command == "check":
             return _check(scenario, args.json)
+        if args.video is not None and args.video.suffix != ".mp4":
+            raise ConfigError("--video", str(args.video), "must be a file path ending in .mp4")
         out_dir = args.out if args.out is not None else Path("runs") / scenario.name
-        outcome = run_scenario(scenario, out_dir, progress=False if args.no_progress else None)
+        outcome = run_scenario(
+            scenario,
+            out_dir,
+            video=not args.no_video,
+            video_path=args.video,
+            workers=args.workers,
+            progress=False if args.no_progress else None,
+        )
     except ConfigError as err:
         print(f"error: {args.scenario}: {err}", file=sys.stderr)
         return EXIT_INVALID_INPUT

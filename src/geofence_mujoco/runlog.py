@@ -37,7 +37,7 @@ CSV_COLUMNS = (
     "t", "phase", "x", "y", "heading_rad", "x_meas", "y_meas", "heading_meas_rad",
     "omega_cmd", "v_left_mps", "v_right_mps", "v_left_meas_mps", "v_right_meas_mps",
     "saturated", "E_abs", "E_meas_abs", "clamped", "delta_T", "fence_margin_m",
-    "body_margin_m", "orbit_error_m", "e_abs", "rho_x", "rho_y",
+    "body_margin_m", "orbit_error_m", "e_abs", "rho_x", "rho_y", "gamma_rad",
 )  # fmt: skip
 _INTEGER_COLUMNS = frozenset({"phase", "saturated", "clamped"})
 
@@ -60,6 +60,7 @@ def derive_columns(scenario: Scenario, law: MobiusLaw, loop: LoopResult) -> dict
     # eq. ``error`` in world units: e = (r - c_d) +- i r_d e^{i theta}
     cols["e_abs"] = np.abs(z - orbit_center + 1j * direction_sign * geo.orbit.radius * np.exp(1j * heading))
     cols["rho_x"], cols["rho_y"] = state.rho.real, state.rho.imag
+    cols["gamma_rad"] = np.angle(state.heading_unit)
     return cols
 
 

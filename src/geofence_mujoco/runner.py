@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from geofence_mujoco.runlog import (
 )
 from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.simulation import Plant, check_start, make_law, run_loop, start_pose
+from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
 EXIT_OK = 0
 EXIT_BREACH_OR_INFEASIBLE = 1
@@ -48,14 +50,41 @@ def make_plant(scenario: Scenario) -> Plant:
     return PhysicsPlant(scenario)
 
 
+def _chain(*callbacks):
+    active = [c for c in callbacks if c is not None]
+    if not active:
+        return None
+    if len(active) == 1:
+        return active[0]
+
+    def call(step: int, t: float) -> None:
+        for callback in active:
+            callback(step, t)
+
+    return call
+
+
 def run_scenario(
     scenario: Scenario,
     out_dir: Path | None,
     *,
+    video: bool = False,
+    video_path: Path | None = None,
+    workers: int | None = None,
     progress: bool | None = None,
     write_plots: bool = True,
 ) -> RunOutcome:
     """Simulate ``scenario`` and, if ``out_dir`` is given, write its products there.
+
+    Args:
+        scenario: validated scenario.
+        out_dir: run folder (written atomically), or None to only return the summary.
+        video: render the MP4 (only if ``scenario.video.enabled`` too).
+        video_path: where the MP4 goes; default ``video.path`` of the scenario, else
+            ``out_dir / "video.mp4"``.
+        workers: render processes (default: every core).
+        progress: show progress bars (default: when stderr is a terminal).
+        write_plots: write the PNG figures.
 
     Raises:
         ConfigError: invalid geometry for the controller.
@@ -65,7 +94,12 @@ def run_scenario(
     prealign = check_start(scenario, law)
     plant = make_plant(scenario)
     show = sys.stderr.isatty() if progress is None else progress
-    on_step = make_progress(scenario.n_control_steps, scenario.name, show)
+    want_video = video and scenario.video.enabled and out_dir is not None
+    recorder = None
+    if want_video and hasattr(plant, "qpos"):
+        rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
+        recorder = QposRecorder(plant, rows)
+    on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, show), recorder)
     status, message = "ok", None
     try:
         loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step)
@@ -93,4 +127,22 @@ def run_scenario(
             )
             if write_plots:
                 plot_run(scenario, law, cols, staging)
+            if want_video:
+                from geofence_mujoco.video.pipeline import render_video
+
+                target = video_path or (Path(scenario.video.path) if scenario.video.path else None)
+                staged = staging / "video.mp4"
+                info = render_video(
+                    scenario,
+                    cols,
+                    recorder.frames() if recorder is not None else None,
+                    staged,
+                    workers=workers,
+                    progress=show,
+                )
+                summary["video"] = {**info, "path": str(target or out_dir / "video.mp4")}
+                write_json(staging / "summary.json", summary)
+                if target is not None:
+                    target.parent.mkdir(parents=True, exist_ok=True)
+                    shutil.move(staged, target)
     return RunOutcome(summary, out_dir, exit_code)

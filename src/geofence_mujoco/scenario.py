@@ -121,6 +121,15 @@ def _name(default: Any = dataclasses.MISSING) -> Any:
     return _spec(default, check)
 
 
+def _path(default: Any = dataclasses.MISSING) -> Any:
+    def check(value: Any, path: str) -> str:
+        if not isinstance(value, str) or (value and not value.endswith(".mp4")):
+            raise ConfigError(path, value, "must be a file path ending in .mp4 (or empty for the run folder)")
+        return value
+
+    return _spec(default, check)
+
+
 def _spec(default: Any, check: typing.Callable[[Any, str], Any]) -> Any:
     return field(default=default, metadata={"check": check})
 
@@ -225,6 +234,7 @@ class VideoSpec:
     layout: str = _choice("single", ("single", "side_by_side", "pip"))
     quality: str = _choice("fast", ("fast", "high"))
     transformed_inset: bool = _flag(True)
+    path: str = _path("")
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
