@@ -23,6 +23,7 @@ the log barrier is undefined. The law then uses a floored denominator
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -40,7 +41,20 @@ DEFAULT_BARRIER_FLOOR = 1e-3
 """Floor of (delta_T^2 - |E|^2) / delta_T^2 used outside the barrier [-]."""
 
 POLE_GUARD = 1e-12
-"""Smallest |1 + alpha r| used in divisions; r = -1/alpha is the map's pole [-]."""
+"""Smallest |1 + alpha r|^2 used in divisions; r = -1/alpha is the map's pole [-]."""
+
+
+def _unit(angle_rad):
+    """e^{i angle}: ``cmath`` for a Python float (the control loop), numpy for arrays."""
+    return cmath.exp(1j * angle_rad) if isinstance(angle_rad, float) else np.exp(1j * np.asarray(angle_rad))
+
+
+def _at_least(value, floor: float):
+    return max(value, floor) if isinstance(value, float) else np.maximum(value, floor)
+
+
+def _sqrt(value):
+    return math.sqrt(value) if isinstance(value, float) else np.sqrt(value)
 
 
 class TransformedState(NamedTuple):
@@ -133,9 +147,9 @@ class MobiusLaw:
         g = self.geometry
         a = g.alpha
         z = g.frame.to_standard(x_m + 1j * y_m)
-        theta_unit = np.exp(1j * g.frame.heading_to_standard(heading_rad))
+        theta_unit = _unit(g.frame.heading_to_standard(heading_rad))
         d = 1.0 + a * z
-        d_abs2 = np.maximum(d.real * d.real + d.imag * d.imag, POLE_GUARD)
+        d_abs2 = _at_least(d.real * d.real + d.imag * d.imag, POLE_GUARD)
         rho = a * (z + a) * d.conjugate() / d_abs2
         heading_unit = g.sign_delta * d.conjugate() * d.conjugate() * theta_unit / d_abs2
         error = rho + 1j * self.sigma * heading_unit
@@ -153,8 +167,8 @@ class MobiusLaw:
         gap = delta2 - error_abs2
         clamped = gap < floor
         inner = (rho.conjugate() * heading_unit).real
-        big_omega = (rho_speed + self.kappa * inner / np.maximum(gap, floor)) / self.sigma
-        return big_omega, np.sqrt(error_abs2), clamped
+        big_omega = (rho_speed + self.kappa * inner / _at_least(gap, floor)) / self.sigma
+        return big_omega, _sqrt(error_abs2), clamped
 
     def omega(
         self, x_m: float | np.ndarray, y_m: float | np.ndarray, heading_rad: float | np.ndarray
@@ -172,7 +186,7 @@ class MobiusLaw:
         The xi_dot term carries the sgn(Delta) the printed equation omits (module docstring).
         """
         a = self.geometry.alpha
-        heading_unit = np.exp(1j * np.asarray(gamma_rad))
+        heading_unit = _unit(gamma_rad)
         error = rho + 1j * self.sigma * heading_unit
         rho_minus_one = rho - 1.0
         gain = abs(a) * self.speed_std / abs(1.0 - a * a)

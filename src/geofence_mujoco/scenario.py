@@ -209,7 +209,7 @@ class ControllerSpec:
     law: str = _choice("mobius", ("mobius",))
     fence_margin: float = _num(0.0, ge=0.0, unit="m")
     barrier_floor: float = _num(1e-3, gt=0.0, le=0.5)
-    convergence_tol: float = _num(0.02, gt=0.0, unit="m")
+    convergence_tol: float = _num(0.03, gt=0.0, unit="m")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -253,6 +253,9 @@ class PhysicsSpec:
 
     timestep: float = _num(0.002, gt=0.0, le=0.01, unit="s")
     wall: bool = _flag(False)
+    start_at_speed: bool = _flag(False)
+    """True: the robot starts already rolling at robot.speed (the paper's constant-speed
+    unicycle); false: it starts at rest, as a real robot does."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -183,7 +183,7 @@ def run_loop(
     dt = scenario.control_period_s
     robot = scenario.robot
     sensor = PoseSensor(make_sensor_model(scenario), n)
-    rows = np.zeros((n, len(LOG_COLUMNS)))
+    rows: list[tuple] = []
     phase = PHASE_PREALIGN if prealign else PHASE_LAW
     prealign_turn_max = 2.0 * PREALIGN_WHEEL_SHARE * robot.wheel_speed_limit / robot.wheel_separation
     prealign_steps = 0
@@ -191,8 +191,9 @@ def run_loop(
     k = 0
 
     def partial() -> LoopResult:
+        table = np.array(rows[:k], dtype=float).reshape(-1, len(LOG_COLUMNS))
         return LoopResult(
-            {name: rows[:k, i].copy() for i, name in enumerate(LOG_COLUMNS)},
+            {name: table[:, i].copy() for i, name in enumerate(LOG_COLUMNS)},
             prealign_steps * dt,
             time.perf_counter() - wall_start,
         )
@@ -234,11 +235,11 @@ def run_loop(
             )
         plant.apply(command)
         wl, wr = plant.wheel_speeds()
-        rows[k] = (
+        rows.append((
             k * dt, phase, x, y, heading, xm, ym, hm, omega,
             command.v_left_mps, command.v_right_mps, wl, wr,
             command.saturated, error_abs, clamped,
-        )  # fmt: skip
+        ))  # fmt: skip
         if on_step is not None:
             on_step(k, k * dt)
         try:

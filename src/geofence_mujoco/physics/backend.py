@@ -70,6 +70,18 @@ class PhysicsPlant:
         self._site = self.model.site(n.pose_site).id
         self._dof_left = int(self.model.joint(n.left_wheel_joint).dofadr[0])
         self._dof_right = int(self.model.joint(n.right_wheel_joint).dofadr[0])
+        if scenario.physics.start_at_speed:
+            self._start_rolling(scenario.robot.speed)
+
+    def _start_rolling(self, speed_mps: float) -> None:
+        """Give the robot its forward speed at t = 0: body velocity and wheel spin."""
+        _, _, heading = self.pose()
+        root_dof = int(self.model.joint(ARENA_NAMES.root_joint).dofadr[0])
+        self.data.qvel[root_dof : root_dof + 2] = speed_mps * math.cos(heading), speed_mps * math.sin(heading)
+        spin = speed_mps / self._radius_m
+        self.data.qvel[self._dof_left] = self.data.qvel[self._dof_right] = spin
+        self.data.ctrl[self._act_left] = self.data.ctrl[self._act_right] = spin
+        mujoco.mj_forward(self.model, self.data)
 
     def pose(self) -> tuple[float, float, float]:
         """(x, y, heading) of the pose site [m, m, rad]."""
@@ -98,10 +110,8 @@ class PhysicsPlant:
         return self.data.qpos.copy()
 
     def _check_health(self) -> None:
+        """MuJoCo's own checks flag non-finite or huge qpos, qvel and qacc as warnings."""
         counts = self.data.warning.number
         if counts.any():
             self.warnings = [f"{WARNING_NAMES.get(i, str(i))} ({int(c)})" for i, c in enumerate(counts) if c]
             raise SimulationError(f"MuJoCo warned at t = {self.data.time:.3f} s: {', '.join(self.warnings)}")
-        if not np.isfinite(self.data.qpos).all() or not np.isfinite(self.data.qvel).all():
-            self.warnings = ["non-finite state"]
-            raise SimulationError(f"non-finite MuJoCo state at t = {self.data.time:.3f} s")

@@ -1,0 +1,75 @@
+"""Benchmark: a 60 s physics run (controller, noise, logging) against bare ``mj_step``.
+
+Both use the same compiled arena and the same simulated time, in one process and one
+invocation; each is timed best-of-N to damp this machine's noise. The ratio is what the
+README quotes (target: full run <= 2x bare physics).
+
+    python benchmarks/bench_physics.py [--repeats 5] [--scenario scenarios/khepera_noisy.yaml]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+
+from geofence_mujoco.physics.backend import PhysicsPlant  # noqa: E402
+from geofence_mujoco.runlog import derive_columns, summarize, write_csv  # noqa: E402
+from geofence_mujoco.scenario import load_scenario  # noqa: E402
+from geofence_mujoco.simulation import check_start, make_law, run_loop  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def bare_physics(scenario) -> float:
+    """Seconds for mj_step over the scenario's duration, one call per physics step."""
+    plant = PhysicsPlant(scenario)
+    model, data = plant.model, plant.data
+    n = round(scenario.duration / scenario.physics.timestep)
+    data.ctrl[:] = scenario.robot.speed / scenario.robot.wheel_radius
+    start = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - start
+
+
+def full_run(scenario, out_dir: Path) -> float:
+    """Seconds for plant build + closed loop + derived columns + summary + log.csv."""
+    start = time.perf_counter()
+    law = make_law(scenario)
+    plant = PhysicsPlant(scenario)
+    loop = run_loop(scenario, law, plant, prealign=check_start(scenario, law))
+    cols = derive_columns(scenario, law, loop)
+    summarize(scenario, law, loop, cols)
+    write_csv(out_dir / "log.csv", cols)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default=str(REPO / "scenarios" / "khepera_noisy.yaml"))
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    scenario = load_scenario(args.scenario, ["duration=60"])
+    with tempfile.TemporaryDirectory() as tmp:
+        bare, full = [], []
+        for _ in range(args.repeats):
+            bare.append(bare_physics(scenario))
+            full.append(full_run(scenario, Path(tmp)))
+    steps = round(scenario.duration / scenario.physics.timestep)
+    print(
+        f"scenario            {scenario.name}, 60 s, {steps} physics steps, {scenario.n_control_steps} control steps"
+    )
+    print(f"bare mj_step loop   best {min(bare):.3f} s  ({steps / min(bare):,.0f} steps/s)")
+    print(f"full run            best {min(full):.3f} s  (controller, noise, logging, summary, log.csv)")
+    print(f"ratio full / bare   {min(full) / min(bare):.2f}  (target <= 2.0)")
+
+
+if __name__ == "__main__":
+    main()

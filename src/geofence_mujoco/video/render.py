@@ -1,0 +1,398 @@
+"""Offscreen MuJoCo rendering of a run's arena: quality presets, camera views, trail, compositing.
+
+One :class:`SceneRenderer` per process owns a compiled arena, one EGL (or other
+``MUJOCO_GL``) context with MuJoCo's offscreen buffer, and one ``MjvScene`` per camera view
+of the video's layout. It renders the 3D part of a frame (every view, the robot's trail);
+the HUD is drawn afterwards (:mod:`geofence_mujoco.video.hud`).
+
+Static background. The ``top`` camera is fixed and the floor, fence and orbit never move,
+so on the CPU renderer (Mesa llvmpipe, where filling the textured floor costs most of a
+frame) the background is rendered once with its depth, and each frame renders only the
+robot and its trail and keeps, per pixel, whichever is nearer. With opaque geoms, no
+multisampling, no shadows and no reflections this is exactly the full render (pixel for
+pixel, checked in the tests); otherwise every frame is a full render.
+
+``MUJOCO_GL`` defaults to ``egl`` (headless); a user's other choice is kept.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import os
+from typing import NamedTuple
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import cv2
+import mujoco
+import numpy as np
+
+from geofence_mujoco.physics.arena import ARENA_NAMES, RING_HEIGHT_M, ArenaSpec, ring_width_m, top_view
+from geofence_mujoco.physics.backend import arena_spec
+from geofence_mujoco.physics.robot import DEFAULT_WHEEL_SPEED_LIMIT_MPS
+from geofence_mujoco.scenario import Scenario, VideoSpec
+
+CAMERAS = {"top": ARENA_NAMES.top_camera, "track": ARENA_NAMES.track_camera}
+"""Scenario camera names -> compiled camera names."""
+
+MAX_SCENE_GEOMS = 4000
+"""Capacity of each view's scene [geoms]: the arena (~250) plus the trail."""
+
+TRAIL_MAX_POINTS = 800
+"""Most trail points drawn [-]; longer runs are subsampled evenly in log rows."""
+
+TRAIL_WIDTH_FACTOR = 1.8
+"""Trail ribbon width as a multiple of the fence line width [-]: wider than the orbit line,
+so a converged trail shows as a halo around it rather than disappearing under it."""
+
+TRAIL_HEIGHT_M = 0.5 * RING_HEIGHT_M
+"""Thickness of the trail ribbon [m]: below the ring tops, so the rings stay on top."""
+
+TRAIL_RGBA = (0.1, 0.45, 0.95, 1.0)
+"""Trail colour (RGBA, opaque): blue, distinct from the red fence and green orbit."""
+
+PIP_FRACTION = 0.3
+"""Side of the picture-in-picture view as a fraction of the frame's [-]."""
+
+PIP_MARGIN_PX = 12
+"""Gap between the picture-in-picture view and the frame's top-right corner [px]."""
+
+PIP_BORDER_RGB = (240, 240, 240)
+
+STATIC_GROUP = 5
+"""Geom group the renderer moves the world's own geoms (floor, rings, wall) into [-]."""
+
+_VISIBLE_GROUPS = (0, 1, 2)
+"""Geom groups MuJoCo shows by default; the arena puts every visible geom in one of them."""
+
+
+class RenderQuality(NamedTuple):
+    """Render settings of one ``video.quality`` preset.
+
+    Attributes:
+        offsamples: Multisamples of the offscreen buffer [-] (0: none).
+        shadows: Shadow mapping of the arena's light.
+        shadowsize: Shadow-map side [px] (only with shadows).
+        reflection: Floor reflections (the arena floor has reflectance 0, so moot today).
+        skybox: Draw the skybox (never seen in the ``top`` view; behind the ``track`` one).
+    """
+
+    offsamples: int
+    shadows: bool
+    shadowsize: int
+    reflection: bool
+    skybox: bool
+
+
+QUALITY = {
+    "fast": RenderQuality(offsamples=0, shadows=False, shadowsize=0, reflection=False, skybox=True),
+    "high": RenderQuality(offsamples=4, shadows=True, shadowsize=4096, reflection=True, skybox=True),
+}
+"""``fast``: what llvmpipe renders quickly (DESIGN.md section 5: shadows and multisampling
+dominate). ``high``: 4x multisampling and shadows, several times slower on a CPU."""
+
+
+def apply_quality(model: mujoco.MjModel, quality: RenderQuality) -> None:
+    """Set the model-level render settings of ``quality`` (before any MjrContext is made)."""
+    model.vis.quality.offsamples = quality.offsamples
+    model.vis.quality.shadowsize = quality.shadowsize if quality.shadows else 0
+    if quality.shadows:
+        model.light_castshadow[:] = 1
+
+
+def configure_scene(scene: mujoco.MjvScene, quality: RenderQuality) -> None:
+    """Set the scene-level render flags of ``quality``."""
+    flags = mujoco.mjtRndFlag
+    scene.flags[flags.mjRND_SHADOW] = quality.shadows
+    scene.flags[flags.mjRND_REFLECTION] = quality.reflection
+    scene.flags[flags.mjRND_SKYBOX] = quality.skybox
+
+
+def render_arena_spec(scenario: Scenario) -> ArenaSpec:
+    """The arena of ``scenario`` for rendering: a kinematic robot without a speed limit gets the
+    default actuator range (the actuators never run; the arena needs a finite one)."""
+    robot = scenario.robot
+    if not math.isfinite(robot.wheel_speed_limit):
+        limit = max(DEFAULT_WHEEL_SPEED_LIMIT_MPS, 2.0 * robot.speed)
+        robot = dataclasses.replace(robot, wheel_speed_limit=limit)
+        scenario = dataclasses.replace(scenario, robot=robot)
+    return arena_spec(scenario)
+
+
+class View(NamedTuple):
+    """One camera view of a layout: which camera, where in the frame, how large [px]."""
+
+    camera: str
+    x: int
+    y: int
+    width: int
+    height: int
+
+
+def _even(value: float) -> int:
+    return max(2, 2 * round(value / 2))
+
+
+def layout_views(video: VideoSpec) -> list[View]:
+    """The camera views of ``video.layout``, in drawing order.
+
+    ``single``: ``video.camera`` over the whole frame. ``side_by_side``: ``top`` on the left
+    half, ``track`` on the right. ``pip``: ``video.camera`` over the whole frame and the other
+    camera as an inset at the top right, ``PIP_FRACTION`` of the frame's size.
+    """
+    w, h = video.width, video.height
+    if video.layout == "side_by_side":
+        half = w // 2
+        return [View("top", 0, 0, half, h), View("track", half, 0, w - half, h)]
+    main = View(video.camera, 0, 0, w, h)
+    if video.layout == "single":
+        return [main]
+    other = "track" if video.camera == "top" else "top"
+    pw, ph = _even(PIP_FRACTION * w), _even(PIP_FRACTION * h)
+    return [main, View(other, w - pw - PIP_MARGIN_PX, PIP_MARGIN_PX, pw, ph)]
+
+
+def top_camera_height_m(spec: ArenaSpec, aspect: float) -> float:
+    """Height of the ``top`` camera that frames the fence in a view of ``aspect`` = w / h [m].
+
+    The arena places it for the whole frame's aspect; a half-width (portrait) view needs it
+    higher so the fence still fits horizontally.
+    """
+    view = top_view(spec)
+    tan_half = math.tan(math.radians(view.fovy_deg) / 2.0)
+    needed_m = view.height_m * tan_half * min(1.0, spec.aspect)
+    return needed_m / (tan_half * min(1.0, aspect))
+
+
+class TrailGeometry(NamedTuple):
+    """The trail as flat boxes on the floor, one per segment between consecutive points.
+
+    Attributes:
+        size: (n, 3) box half-sizes: half-length (plus half the width of overlap at each end,
+            so bends show no gaps), half-width, half-thickness [m].
+        pos: (n, 3) box centres [m].
+        mat: (n, 9) row-major rotation matrices (yaw only).
+    """
+
+    size: np.ndarray
+    pos: np.ndarray
+    mat: np.ndarray
+
+
+def trail_geometry(xy: np.ndarray, width_m: float, thickness_m: float) -> TrailGeometry:
+    """Boxes joining consecutive points of ``xy`` ((n, 2) [m]), lying on the floor."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    a, b = xy[:-1], xy[1:]
+    delta = b - a
+    length = np.hypot(delta[:, 0], delta[:, 1])
+    yaw = np.arctan2(delta[:, 1], delta[:, 0])
+    n = len(length)
+    size = np.empty((n, 3))
+    size[:, 0] = 0.5 * length + 0.5 * width_m
+    size[:, 1] = 0.5 * width_m
+    size[:, 2] = 0.5 * thickness_m
+    pos = np.empty((n, 3))
+    pos[:, :2] = 0.5 * (a + b)
+    pos[:, 2] = 0.5 * thickness_m
+    c, s = np.cos(yaw), np.sin(yaw)
+    mat = np.zeros((n, 9))
+    mat[:, 0], mat[:, 1], mat[:, 3], mat[:, 4], mat[:, 8] = c, -s, s, c, 1.0
+    return TrailGeometry(size, pos, mat)
+
+
+def add_trail(scene: mujoco.MjvScene, trail: TrailGeometry, count: int, rgba: np.ndarray) -> int:
+    """Append the first ``count`` trail boxes to ``scene`` after ``mjv_updateScene``.
+
+    Keeps the newest boxes if the scene is nearly full (``scene.maxgeom`` is a hard limit:
+    writing past it corrupts memory). Returns the number added.
+    """
+    room = scene.maxgeom - scene.ngeom
+    start = max(0, count - room)
+    box = mujoco.mjtGeom.mjGEOM_BOX
+    for k in range(start, count):
+        geom = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(geom, box, trail.size[k], trail.pos[k], trail.mat[k], rgba)
+        scene.ngeom += 1
+    return count - start
+
+
+class _ViewTarget:
+    """A view's scene, camera and (for the fixed ``top`` camera) its cached background."""
+
+    def __init__(self, model: mujoco.MjModel, view: View, quality: RenderQuality) -> None:
+        self.view = view
+        self.scene = mujoco.MjvScene(model, maxgeom=MAX_SCENE_GEOMS)
+        configure_scene(self.scene, quality)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.camera.fixedcamid = model.camera(CAMERAS[view.camera]).id
+        self.rect = mujoco.MjrRect(0, 0, view.width, view.height)
+        self.rgb = np.empty((view.height, view.width, 3), np.uint8)
+        self.depth = np.empty((view.height, view.width), np.float32)
+        self.background_rgb: np.ndarray | None = None
+        self.background_depth: np.ndarray | None = None
+
+
+class SceneRenderer:
+    """Renders the 3D views of one scenario's video frames (one instance per process).
+
+    Builds its own arena (``compile_physics(render_arena_spec(scenario))``) and GL context,
+    so each worker process has its own; never share one across processes or threads.
+
+    Args:
+        scenario: The run's scenario (arena, ``video`` size, layout, quality).
+        trail_xy: (n, 2) trail points of the whole run, oldest first [m].
+        cache_background: Render the ``top`` view's static background once (see module
+            docstring); ignored where it would change pixels.
+    """
+
+    def __init__(self, scenario: Scenario, trail_xy: np.ndarray, *, cache_background: bool = True) -> None:
+        from geofence_mujoco.physics.arena import compile_physics
+
+        video = scenario.video
+        self.width, self.height = video.width, video.height
+        self.quality = QUALITY[video.quality]
+        spec = render_arena_spec(scenario)
+        self._physics = compile_physics(spec)
+        self.model = self._physics.model.ptr
+        self.data = self._physics.data.ptr
+        model = self.model
+        apply_quality(model, self.quality)
+        static = (model.geom_bodyid == 0) & np.isin(model.geom_group, _VISIBLE_GROUPS)
+        model.geom_group[static] = STATIC_GROUP
+        self.views = layout_views(video)
+        top_id = model.camera(CAMERAS["top"]).id
+        for view in self.views:
+            if view.camera == "top":
+                model.cam_pos[top_id, 2] = top_camera_height_m(spec, view.width / view.height)
+        self._root_qpos = int(model.jnt_qposadr[model.joint(ARENA_NAMES.root_joint).id])
+        self._qpos0 = model.qpos0.copy()
+        self._full = mujoco.MjvOption()
+        self._full.geomgroup[STATIC_GROUP] = 1
+        self._static = mujoco.MjvOption()
+        self._static.geomgroup[:] = 0
+        self._static.geomgroup[STATIC_GROUP] = 1
+        self._dynamic = mujoco.MjvOption()
+        self._trail_xy = np.asarray(trail_xy, float).reshape(-1, 2)
+        self._trail_width_m = TRAIL_WIDTH_FACTOR * ring_width_m(spec)
+        self._trail = trail_geometry(self._trail_xy, self._trail_width_m, TRAIL_HEIGHT_M)
+        self._trail_rgba = np.array(TRAIL_RGBA, np.float32)
+        self.cache_background = cache_background and self._composite_exact()
+        self._gl = mujoco.GLContext(model.vis.global_.offwidth, model.vis.global_.offheight)
+        self._gl.make_current()
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        self._context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+        self._targets = [_ViewTarget(model, view, self.quality) for view in self.views]
+        mujoco.mj_forward(model, self.data)
+        if self.cache_background:
+            for target in self._targets:
+                if target.view.camera == "top":
+                    self._render_background(target)
+
+    def _composite_exact(self) -> bool:
+        """Whether background + foreground compositing equals a full render here."""
+        q = self.quality
+        if q.offsamples or q.shadows or q.reflection:
+            return False
+        model = self.model
+        moving = model.geom_bodyid != 0
+        rgba = model.geom_rgba[moving].copy()
+        matid = model.geom_matid[moving]
+        rgba[matid >= 0] = model.mat_rgba[matid[matid >= 0]]
+        return bool(np.all(rgba[:, 3] == 1.0)) and TRAIL_RGBA[3] == 1.0
+
+    def set_qpos(self, qpos: np.ndarray) -> None:
+        """Place the arena at ``qpos`` (a physics run's recorded state) and run ``mj_forward``."""
+        self.data.qpos[:] = qpos
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_pose(self, x_m: float, y_m: float, heading_rad: float) -> None:
+        """Place the robot at a planar pose (kinematic runs) and run ``mj_forward``.
+
+        The free joint gets (x, y, its start height) and a yaw-only quaternion; wheels keep
+        their initial angles.
+        """
+        q = self._qpos0.copy()
+        a = self._root_qpos
+        q[a : a + 2] = (x_m, y_m)
+        q[a + 3 : a + 7] = (math.cos(heading_rad / 2.0), 0.0, 0.0, math.sin(heading_rad / 2.0))
+        self.set_qpos(q)
+
+    def render(self, trail_count: int, position_xy: tuple[float, float], out: np.ndarray) -> np.ndarray:
+        """Render every view into ``out`` ((height, width, 3) RGB uint8) and return it.
+
+        Args:
+            trail_count: Trail points reached so far (a prefix of the run's ``trail_xy``).
+            position_xy: The robot's current position [m]; the trail is drawn up to it.
+            out: Destination frame; fully overwritten.
+        """
+        count = max(0, min(trail_count, len(self._trail_xy)) - 1)
+        link = None
+        if trail_count >= 1:
+            ends = np.array([self._trail_xy[count], position_xy], float)
+            link = trail_geometry(ends, self._trail_width_m, TRAIL_HEIGHT_M)
+        self._gl.make_current()
+        for target in self._targets:
+            view = target.view
+            cached = target.background_rgb is not None
+            option = self._dynamic if cached else self._full
+            mujoco.mjv_updateScene(
+                self.model, self.data, option, None, target.camera, mujoco.mjtCatBit.mjCAT_ALL, target.scene
+            )
+            add_trail(target.scene, self._trail, count, self._trail_rgba)
+            if link is not None:
+                add_trail(target.scene, link, 1, self._trail_rgba)
+            dest = out[view.y : view.y + view.height, view.x : view.x + view.width]
+            if cached:
+                self._render_foreground(target, dest)
+            else:
+                mujoco.mjr_render(target.rect, target.scene, self._context)
+                mujoco.mjr_readPixels(target.rgb, None, target.rect, self._context)
+                np.copyto(dest, target.rgb[::-1])
+            if view.width < self.width and view.x > 0 and view.height < self.height:
+                cv2.rectangle(
+                    out,
+                    (view.x - 1, view.y - 1),
+                    (view.x + view.width, view.y + view.height),
+                    PIP_BORDER_RGB,
+                    1,
+                )
+        return out
+
+    def _render_background(self, target: _ViewTarget) -> None:
+        mujoco.mjv_updateScene(
+            self.model, self.data, self._static, None, target.camera, mujoco.mjtCatBit.mjCAT_ALL, target.scene
+        )
+        mujoco.mjr_render(target.rect, target.scene, self._context)
+        mujoco.mjr_readPixels(target.rgb, target.depth, target.rect, self._context)
+        target.background_rgb = target.rgb.copy()
+        target.background_depth = target.depth.copy()
+
+    def _render_foreground(self, target: _ViewTarget, dest: np.ndarray) -> None:
+        flags = target.scene.flags
+        skybox = flags[mujoco.mjtRndFlag.mjRND_SKYBOX]
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        mujoco.mjr_render(target.rect, target.scene, self._context)
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = skybox
+        mujoco.mjr_readPixels(target.rgb, target.depth, target.rect, self._context)
+        nearer = np.greater(target.depth, target.background_depth).view(np.uint8)
+        work = target.background_rgb.copy()
+        cv2.copyTo(target.rgb, nearer, work)
+        np.copyto(dest, work[::-1])
+
+    def close(self) -> None:
+        """Free the GL resources (also done when the object is collected)."""
+        if self._context is not None:
+            self._gl.make_current()
+            self._context.free()
+            self._context = None
+        if self._gl is not None:
+            self._gl.free()
+            self._gl = None
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
