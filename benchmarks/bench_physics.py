@@ -17,12 +17,12 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco  # noqa: E402
+import mujoco
 
-from geofence_mujoco.physics.backend import PhysicsPlant  # noqa: E402
-from geofence_mujoco.runlog import derive_columns, summarize, write_csv  # noqa: E402
-from geofence_mujoco.scenario import load_scenario  # noqa: E402
-from geofence_mujoco.simulation import check_start, make_law, run_loop  # noqa: E402
+from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.runlog import derive_columns, summarize, write_csv
+from geofence_mujoco.scenario import load_scenario
+from geofence_mujoco.simulation import check_start, make_law, run_loop
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 import yaml
-from conftest import SCENARIOS
 
+from conftest import SCENARIOS
 from geofence_mujoco.cli import main
 from geofence_mujoco.errors import SimulationError
 from geofence_mujoco.feasibility import heading_window
