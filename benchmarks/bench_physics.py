@@ -64,7 +64,8 @@ def main() -> None:
             full.append(full_run(scenario, Path(tmp)))
     steps = round(scenario.duration / scenario.physics.timestep)
     print(
-        f"scenario            {scenario.name}, 60 s, {steps} physics steps, {scenario.n_control_steps} control steps"
+        f"scenario            {scenario.name}, 60 s, {steps} physics steps, "
+        f"{scenario.n_control_steps} control steps"
     )
     print(f"bare mj_step loop   best {min(bare):.3f} s  ({steps / min(bare):,.0f} steps/s)")
     print(f"full run            best {min(full):.3f} s  (controller, noise, logging, summary, log.csv)")
