@@ -47,12 +47,22 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-video", action="store_true", help="skip the MP4")
     run.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
     run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
+    sub.add_parser(
+        "sweep",
+        add_help=False,
+        help="Monte Carlo sweep over starts, noise, speeds, laws (see 'sweep --help')",
+    )
     run.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["sweep"]:
+        from geofence_mujoco.sweep.command import main as sweep_main
+
+        return sweep_main(argv[1:])
     args = _parser().parse_args(argv)
     try:
         scenario = load_scenario(args.scenario, args.overrides)

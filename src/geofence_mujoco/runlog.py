@@ -48,6 +48,8 @@ def derive_columns(scenario: Scenario, law: MobiusLaw, loop: LoopResult) -> dict
     x, y, heading = cols["x"], cols["y"], cols["heading_rad"]
     z = x + 1j * y
     state = law.transformed_state(x, y, heading)
+    measured = law.transformed_state(cols["x_meas"], cols["y_meas"], cols["heading_meas_rad"])
+    cols["E_meas_abs"] = np.where(cols["phase"] == PHASE_LAW, np.abs(measured.error), np.nan)
     geo = scenario.geometry
     fence = Circle(geo.fence.center, geo.fence.radius)
     orbit_center = complex(*geo.orbit.center)

@@ -21,7 +21,8 @@ from typing import Protocol
 
 import numpy as np
 
-from geofence_mujoco.control import MobiusLaw
+from geofence_mujoco.baseline import BaselineLaw
+from geofence_mujoco.control import LawOutput, MobiusLaw
 from geofence_mujoco.errors import GeometryError, InfeasibleStartError, SimulationError
 from geofence_mujoco.feasibility import heading_window, wrap_angle
 from geofence_mujoco.geometry import Circle, GeofenceGeometry
@@ -56,10 +57,16 @@ LOG_COLUMNS = (
     "v_left_meas_mps",
     "v_right_meas_mps",
     "saturated",
-    "E_meas_abs",
     "clamped",
 )
 """Columns filled during the loop; :mod:`geofence_mujoco.runlog` derives the rest."""
+
+
+class TurnRateLaw(Protocol):
+    """What the loop needs from a controller (:class:`MobiusLaw` or the baseline)."""
+
+    def omega(self, x_m: float, y_m: float, heading_rad: float) -> LawOutput:
+        """Turn rate for a measured pose."""
 
 
 class Plant(Protocol):
@@ -104,6 +111,23 @@ def make_law(scenario: Scenario) -> MobiusLaw:
     )
 
 
+def make_controller(scenario: Scenario, law: MobiusLaw) -> TurnRateLaw:
+    """The law that drives the robot: the Möbius ``law`` itself, or the barrier-free baseline.
+
+    The Möbius law is built for every scenario (``law``): it defines delta_T and |E|, which
+    are logged and judged for the baseline too.
+    """
+    if scenario.controller.law == "mobius":
+        return law
+    geo = scenario.geometry
+    return BaselineLaw(
+        orbit=Circle(geo.orbit.center, geo.orbit.radius),
+        speed_mps=scenario.robot.speed,
+        gain_per_m=scenario.controller.baseline_gain,
+        direction=geo.orbit.direction,
+    )
+
+
 def make_sensor_model(scenario: Scenario) -> SensorModel:
     """The pose sensor of a scenario."""
     s = scenario.sensors
@@ -125,8 +149,11 @@ def check_start(scenario: Scenario, law: MobiusLaw) -> bool:
     """Whether the loop must pre-align; raises InfeasibleStartError if it cannot start.
 
     Returns:
-        True if the start heading is infeasible and ``robot.prealign`` is on.
+        True if the start heading is infeasible and ``robot.prealign`` is on; always False
+        for the baseline law, which has no feasible set.
     """
+    if scenario.controller.law != "mobius":
+        return False
     x, y, heading = start_pose(scenario)
     window = heading_window(law, x, y)
     if window.contains(heading):
@@ -169,7 +196,7 @@ def run_loop(
 
     Args:
         scenario: validated scenario.
-        law: the controller (see :func:`make_law`).
+        law: the Möbius law (see :func:`make_law`), used for pre-alignment.
         plant: the backend, already at the start pose.
         prealign: turn in place to a feasible heading first (see :func:`check_start`).
         on_step: called once per step with (step index, simulated time [s]) after the
@@ -183,6 +210,7 @@ def run_loop(
     dt = scenario.control_period_s
     robot = scenario.robot
     sensor = PoseSensor(make_sensor_model(scenario), n)
+    controller = make_controller(scenario, law)
     rows: list[tuple] = []
     phase = PHASE_PREALIGN if prealign else PHASE_LAW
     prealign_turn_max = 2.0 * PREALIGN_WHEEL_SHARE * robot.wheel_speed_limit / robot.wheel_separation
@@ -204,7 +232,7 @@ def run_loop(
             raise SimulationError(f"non-finite robot pose at t = {k * dt:.3f} s", partial())
         heading = wrap_angle(heading)
         xm, ym, hm = sensor.measure(k, x, y, heading)
-        error_abs, clamped = math.nan, False
+        clamped = False
         if phase == PHASE_PREALIGN:
             target = heading_window(law, xm, ym).best_heading_rad
             err = wrap_angle(target - hm)
@@ -220,12 +248,8 @@ def run_loop(
                 omega = max(-prealign_turn_max, min(prealign_turn_max, PREALIGN_GAIN_PER_S * err))
                 command = saturate(0.0, omega, robot.wheel_separation, robot.wheel_speed_limit, "clip")
         if phase == PHASE_LAW:
-            out = law.omega(xm, ym, hm)
-            omega, error_abs, clamped = (
-                float(out.omega_radps),
-                float(out.error_abs),
-                bool(out.clamped),
-            )
+            out = controller.omega(xm, ym, hm)
+            omega, clamped = float(out.omega_radps), bool(out.clamped)
             command = saturate(
                 robot.speed,
                 omega,
@@ -238,7 +262,7 @@ def run_loop(
         rows.append((
             k * dt, phase, x, y, heading, xm, ym, hm, omega,
             command.v_left_mps, command.v_right_mps, wl, wr,
-            command.saturated, error_abs, clamped,
+            command.saturated, clamped,
         ))  # fmt: skip
         if on_step is not None:
             on_step(k, k * dt)

@@ -1,0 +1,66 @@
+"""The barrier-free baseline law and the shipped comparison with the Möbius law."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS, scenario_dict
+
+from geofence_mujoco.baseline import BaselineLaw
+from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.geometry import Circle
+from geofence_mujoco.runner import run_scenario
+from geofence_mujoco.scenario import load_scenario, parse_scenario
+
+
+def test_on_the_orbit_it_turns_at_v_over_r_in_both_directions():
+    orbit = Circle((1.0, -2.0), 0.8)
+    phase = np.linspace(0, 2 * np.pi, 9)
+    z = orbit.center + 0.8 * np.exp(1j * phase)
+    ccw = BaselineLaw(orbit, 0.4, 1.0, "ccw").omega(z.real, z.imag, phase + np.pi / 2)
+    cw = BaselineLaw(orbit, 0.4, 1.0, "cw").omega(z.real, z.imag, phase - np.pi / 2)
+    np.testing.assert_allclose(ccw.omega_radps, 0.5)
+    np.testing.assert_allclose(cw.omega_radps, -0.5)
+    np.testing.assert_allclose(ccw.error_abs, 0.0, atol=1e-12)
+
+
+def test_clockwise_is_the_mirror_image():
+    orbit = Circle((0.0, 0.0), 1.0)
+    rng = np.random.default_rng(0)
+    x, y, h = rng.uniform(-2, 2, 50), rng.uniform(-2, 2, 50), rng.uniform(-np.pi, np.pi, 50)
+    a = BaselineLaw(orbit, 0.5, 2.0, "ccw").omega(x, y, h)
+    b = BaselineLaw(orbit, 0.5, 2.0, "cw").omega(x, -y, -h)
+    np.testing.assert_allclose(b.omega_radps, -a.omega_radps)
+
+
+@pytest.mark.parametrize("heading_deg", [-30.0, 120.0, 179.0])
+def test_lyapunov_function_never_increases_and_it_converges_from_any_heading(heading_deg, tmp_path):
+    """V = |e|^2 / 2 is non-increasing even where the Möbius law has no feasible start."""
+    data = scenario_dict(
+        duration=40.0,
+        robot={"start": {"heading_deg": heading_deg}, "speed": 0.5},
+        controller={"law": "baseline", "baseline_gain": 1.0, "rate_hz": 1000},
+    )
+    outcome = run_scenario(parse_scenario(data), tmp_path / "run", write_plots=False)
+    log = np.genfromtxt(tmp_path / "run" / "log.csv", delimiter=",", names=True)
+    assert np.max(np.diff(log["e_abs"])) < 1e-6
+    assert outcome.summary["final_orbit_error_m"] < 0.01
+
+
+def test_baseline_gain_is_validated():
+    with pytest.raises(ConfigError, match="controller.baseline_gain"):
+        BaselineLaw(Circle((0, 0), 1), 0.5, 0.0)
+    with pytest.raises(ConfigError, match="controller.baseline_gain"):
+        parse_scenario(scenario_dict(controller={"law": "baseline", "baseline_gain": -1}))
+
+
+def test_shipped_comparison_baseline_leaves_the_fence_and_mobius_does_not():
+    path = SCENARIOS / "compare_baseline.yaml"
+    mobius = run_scenario(load_scenario(path), None).summary
+    baseline = run_scenario(load_scenario(path, ["controller.law=baseline"]), None).summary
+    assert mobius["contained"] and mobius["max_E_over_delta_T"] < 1.0
+    assert not baseline["contained"]
+    assert baseline["min_fence_margin_m"] < -0.05
+    assert math.isfinite(baseline["final_orbit_error_m"])
