@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, scenario_dict
 
+from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.baseline import BaselineLaw
 from geofence_mujoco.errors import ConfigError
 from geofence_mujoco.geometry import Circle
