@@ -15,7 +15,7 @@ robot:
   body_radius: 0.0704
   prealign: true
 controller:
-  kappa: 0.02
+  kappa: 0.005             # barrier time constant 2 delta_T^2 / kappa = 1.9 s
   root: small
   rate_hz: 100
   fence_margin: 0.0704
