@@ -16,9 +16,7 @@ import cv2
 import numpy as np
 
 from geofence_mujoco.scenario import Scenario
-
-PHASE_LAW = 1
-"""``phase`` column value of a step under the Möbius law (``simulation.PHASE_LAW``)."""
+from geofence_mujoco.simulation import PHASE_LAW
 
 REFERENCE_HEIGHT_PX = 720
 """Frame height [px] at which the sizes below apply; they scale linearly with the height."""
@@ -40,6 +38,8 @@ SAT_RGB = (255, 70, 60)
 BAR_RGB = (90, 170, 255)
 FENCE_RGB = (217, 26, 26)
 ORBIT_RGB = (26, 166, 51)
+"""The arena's ``FENCE_RGBA`` and ``ORBIT_RGBA`` in 8-bit RGB (not imported: the arena module
+pulls in dm_control, and this one stays light)."""
 RHO_TRAIL_RGB = (25, 140, 242)
 ROBOT_RGB = (255, 200, 15)
 
@@ -56,6 +56,10 @@ INSET_VIEW_MARGIN = 1.12
 """Half-extent of the inset's w-plane view as a multiple of the largest radius drawn [-]."""
 ROBOT_MARKER_FRACTION = 0.07
 """Length of the virtual robot's arrow as a fraction of the inset side [-]."""
+
+INSET_FONT_FRACTION = 0.7
+"""Inset label font size relative to the HUD's [-]."""
+INSET_LABEL = "transformed plane w"
 
 WHEEL_BAR_WIDTH_PX = 150
 """Length of a full-scale wheel-speed bar at ``REFERENCE_HEIGHT_PX`` [px]."""
@@ -112,11 +116,17 @@ def hud_values(cols: dict[str, np.ndarray], row: int) -> HudValues:
     )
 
 
-def format_hud(name: str, values: HudValues) -> list[str]:
-    """The HUD text of one frame, one string per line (scenario name first)."""
+def hud_title(scenario: Scenario) -> str:
+    """First HUD line: the scenario name, and the law when it is not the Möbius one."""
+    law = scenario.controller.law
+    return scenario.name if law == "mobius" else f"{scenario.name} ({law} law)"
+
+
+def format_hud(title: str, values: HudValues) -> list[str]:
+    """The HUD text of one frame, one string per line (``title`` first)."""
     phase = "  [pre-align]" if values.prealign else ""
     return [
-        name + phase,
+        title + phase,
         f"t = {values.t_s:.2f} s",
         f"orbit error = {values.orbit_error_m:+.4f} m",
         f"fence margin = {values.fence_margin_m:.4f} m",
@@ -136,10 +146,10 @@ def hud_lines(cols: dict[str, np.ndarray], row: int, scenario: Scenario) -> list
         scenario: The run's scenario (for its name).
 
     Returns:
-        Lines: scenario name, time [s], orbit error [m], fence margin [m], omega [rad/s],
+        Lines: :func:`hud_title`, time [s], orbit error [m], fence margin [m], omega [rad/s],
         both wheel speeds [m/s] with ``SAT`` when the command saturated.
     """
-    return format_hud(scenario.name, hud_values(cols, row))
+    return format_hud(hud_title(scenario), hud_values(cols, row))
 
 
 def fence_warn_threshold_m(initial_margin_m: float) -> float:
@@ -166,12 +176,19 @@ class HudPainter:
         wheel_limit_mps: Per-wheel speed limit [m/s] (full scale of the wheel bars);
             infinite for an unlimited robot, then the bars use ``wheel_scale_mps``.
         wheel_scale_mps: Full scale of the wheel bars when the limit is infinite [m/s].
+        origin_x_px: Left edge of the view the panel sits in [px].
     """
 
     def __init__(
-        self, height_px: int, fence_warn_m: float, wheel_limit_mps: float, wheel_scale_mps: float
+        self,
+        height_px: int,
+        fence_warn_m: float,
+        wheel_limit_mps: float,
+        wheel_scale_mps: float,
+        origin_x_px: int = 0,
     ) -> None:
         s = _scale(height_px)
+        self._x0 = origin_x_px
         self._font_scale = FONT_SCALE * s
         self._thickness = max(1, round(1.6 * s))
         self._line_px = max(10, round(LINE_HEIGHT_PX * s))
@@ -188,12 +205,12 @@ class HudPainter:
 
     def draw(self, frame: np.ndarray, lines: list[str], values: HudValues) -> None:
         """Draw ``lines`` (from :func:`format_hud`) with colours and wheel bars from ``values``."""
-        m, lh = self._margin_px, self._line_px
+        m, lh, x0 = self._margin_px, self._line_px, self._x0
         bar_rows = 2
         width = max(self._text_width(line) for line in lines) + 2 * m
         width = max(width, self._bar_px + 2 * m + self._text_width("R "))
         height = lh * (len(lines) + bar_rows) + m
-        _dim(frame, m, m, m + width, m + height)
+        _dim(frame, x0 + m, m, x0 + m + width, m + height)
         colours = [TEXT_RGB] * len(lines)
         margin = values.fence_margin_m
         if margin < self._fence_warn_m:
@@ -202,7 +219,7 @@ class HudPainter:
             colours[3] = CAUTION_RGB
         if values.saturated:
             colours[5] = SAT_RGB
-        x = 2 * m
+        x = x0 + 2 * m
         for k, (line, colour) in enumerate(zip(lines, colours, strict=True)):
             y = m + lh * (k + 1)
             thick = self._thickness + (1 if k == 0 else 0)
@@ -250,7 +267,7 @@ class TransformedInset:
         s = _scale(height_px)
         self.side_px = 2 * round(INSET_FRACTION * height_px / 2)
         self._margin_px = max(4, round(MARGIN_PX * s))
-        self._font_scale = 0.5 * FONT_SCALE * s * 1.4
+        self._font_scale = INSET_FONT_FRACTION * FONT_SCALE * s
         self._thickness = max(1, round(1.2 * s))
         extent = INSET_VIEW_MARGIN * max(orbit_image_radius, fence_image_radius, rho_max, 1e-9)
         self._px_per_unit = (self.side_px / 2) / extent
@@ -280,14 +297,28 @@ class TransformedInset:
         side, m = self.side_px, self._margin_px
         x0, y0 = w - side - m, h - side - m
         _dim(frame, x0, y0, x0 + side, y0 + side)
+        (_, text_h), _ = cv2.getTextSize(INSET_LABEL, FONT, self._font_scale, self._thickness)
+        cv2.putText(
+            frame,
+            INSET_LABEL,
+            (x0 + m // 2, y0 + m // 2 + text_h),
+            FONT,
+            self._font_scale,
+            TEXT_RGB,
+            self._thickness,
+            cv2.LINE_AA,
+        )
         centre = (x0 + side // 2, y0 + side // 2)
+        points = np.vstack([rho_trail.reshape(-1, 2), np.asarray(rho, float).reshape(1, 2)])
+        points = points[np.isfinite(points).all(axis=1)]
+        if len(points) >= 2:
+            cv2.polylines(frame, [self._to_px(x0, y0, points)], False, RHO_TRAIL_RGB, 1, cv2.LINE_AA)
         for radius, colour in ((self._r_fence, FENCE_RGB), (self._r_orbit, ORBIT_RGB)):
             cv2.circle(
                 frame, centre, max(1, round(radius * self._px_per_unit)), colour, self._thickness, cv2.LINE_AA
             )
-        points = np.vstack([rho_trail.reshape(-1, 2), np.asarray(rho, float).reshape(1, 2)])
-        if len(points) >= 2:
-            cv2.polylines(frame, [self._to_px(x0, y0, points)], False, RHO_TRAIL_RGB, 1, cv2.LINE_AA)
+        if not (np.isfinite(rho).all() and math.isfinite(gamma_rad)):
+            return
         tip_dir = np.array([math.cos(gamma_rad), math.sin(gamma_rad)])
         side_dir = np.array([-tip_dir[1], tip_dir[0]])
         here = np.asarray(rho, float)
@@ -300,13 +331,3 @@ class TransformedInset:
             ]
         )
         cv2.fillConvexPoly(frame, self._to_px(x0, y0, triangle), ROBOT_RGB, cv2.LINE_AA)
-        cv2.putText(
-            frame,
-            "transformed plane w",
-            (x0 + m // 2, y0 + m + round(10 * self._font_scale * 2)),
-            FONT,
-            self._font_scale,
-            TEXT_RGB,
-            self._thickness,
-            cv2.LINE_AA,
-        )

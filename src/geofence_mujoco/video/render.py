@@ -31,7 +31,7 @@ import numpy as np
 
 from geofence_mujoco.physics.arena import ARENA_NAMES, RING_HEIGHT_M, ArenaSpec, ring_width_m, top_view
 from geofence_mujoco.physics.backend import arena_spec
-from geofence_mujoco.physics.robot import DEFAULT_WHEEL_SPEED_LIMIT_MPS
+from geofence_mujoco.physics.robot import DEFAULT_WHEEL_SPEED_LIMIT_MPS, MODEL_NAME
 from geofence_mujoco.scenario import Scenario, VideoSpec
 
 CAMERAS = {"top": ARENA_NAMES.top_camera, "track": ARENA_NAMES.track_camera}
@@ -40,26 +40,45 @@ CAMERAS = {"top": ARENA_NAMES.top_camera, "track": ARENA_NAMES.track_camera}
 MAX_SCENE_GEOMS = 4000
 """Capacity of each view's scene [geoms]: the arena (~250) plus the trail."""
 
-TRAIL_MAX_POINTS = 800
-"""Most trail points drawn [-]; longer runs are subsampled evenly in log rows."""
-
 TRAIL_WIDTH_FACTOR = 1.8
-"""Trail ribbon width as a multiple of the fence line width [-]: wider than the orbit line,
+"""Trail ribbon width as a multiple of the drawn fence line width [-]: wider than the orbit line,
 so a converged trail shows as a halo around it rather than disappearing under it."""
 
-TRAIL_HEIGHT_M = 0.5 * RING_HEIGHT_M
+MIN_LINE_PX = 2.5
+"""Narrowest fence and orbit line in a ``top`` view [px]. The arena's lines are 1 % of the
+fence radius, about 3 px at 720 px but one aliased, chroma-blurred pixel in a 240 px video;
+the renderer widens them (in the picture only) to stay solid lines."""
+
+RING_PICTURE_THICKNESS_M = 0.1 * RING_HEIGHT_M
+"""Thickness of the fence and orbit boxes in the ``top`` picture [m]. At the arena's 2 mm their
+dark side faces, seen obliquely away from the image centre, speckle the lines with black
+pixels; a tenth of it leaves them sub-pixel."""
+
+RING_PICTURE_OVERLAP = 1.05
+"""Factor on the ring boxes' tangential length in the picture [-]: neighbours overlap rather
+than touch at one corner, where a dark pixel of an end face could show."""
+
+TRAIL_HEIGHT_M = 0.5 * RING_PICTURE_THICKNESS_M
 """Thickness of the trail ribbon [m]: below the ring tops, so the rings stay on top."""
 
 TRAIL_RGBA = (0.1, 0.45, 0.95, 1.0)
 """Trail colour (RGBA, opaque): blue, distinct from the red fence and green orbit."""
 
-PIP_FRACTION = 0.3
-"""Side of the picture-in-picture view as a fraction of the frame's [-]."""
+PIP_FRACTION = 0.24
+"""Side of the picture-in-picture view as a fraction of the frame's [-]: in a 16:9 frame it
+fits beside the fence of the ``top`` view."""
 
 PIP_MARGIN_PX = 12
 """Gap between the picture-in-picture view and the frame's top-right corner [px]."""
 
 PIP_BORDER_RGB = (240, 240, 240)
+
+XRAY_GEOMS = tuple(f"{MODEL_NAME}/{name}" for name in ("shell_visual", "skirt_visual", "top_plate_visual"))
+"""The robot's body shell geoms, drawn see-through in the close-up (``track``) view: the real
+Khepera IV hides its wheels under the shell, and the video should show both of them turning."""
+
+XRAY_ALPHA = 0.25
+"""Opacity of the shell in the ``track`` view [-]."""
 
 STATIC_GROUP = 5
 """Geom group the renderer moves the world's own geoms (floor, rings, wall) into [-]."""
@@ -73,7 +92,7 @@ class RenderQuality(NamedTuple):
 
     Attributes:
         offsamples: Multisamples of the offscreen buffer [-] (0: none).
-        shadows: Shadow mapping of the arena's light.
+        shadows: Shadow mapping (for the model's lights with ``castshadow``).
         shadowsize: Shadow-map side [px] (only with shadows).
         reflection: Floor reflections (the arena floor has reflectance 0, so moot today).
         skybox: Draw the skybox (never seen in the ``top`` view; behind the ``track`` one).
@@ -91,15 +110,15 @@ QUALITY = {
     "high": RenderQuality(offsamples=4, shadows=True, shadowsize=4096, reflection=True, skybox=True),
 }
 """``fast``: what llvmpipe renders quickly (DESIGN.md section 5: shadows and multisampling
-dominate). ``high``: 4x multisampling and shadows, several times slower on a CPU."""
+dominate). ``high``: 4x multisampling (smooth edges) and shadow mapping for lights that cast
+shadows; several times slower on a CPU. The arena's one light, straight down, casts none:
+forcing it to gave a washed-out floor and shadow acne on the thin trail."""
 
 
 def apply_quality(model: mujoco.MjModel, quality: RenderQuality) -> None:
     """Set the model-level render settings of ``quality`` (before any MjrContext is made)."""
     model.vis.quality.offsamples = quality.offsamples
     model.vis.quality.shadowsize = quality.shadowsize if quality.shadows else 0
-    if quality.shadows:
-        model.light_castshadow[:] = 1
 
 
 def configure_scene(scene: mujoco.MjvScene, quality: RenderQuality) -> None:
@@ -218,6 +237,37 @@ def add_trail(scene: mujoco.MjvScene, trail: TrailGeometry, count: int, rgba: np
     return count - start
 
 
+def _geom_ids(model: mujoco.MjModel, names: tuple[str, ...]) -> frozenset[int]:
+    ids = set()
+    for name in names:
+        with contextlib.suppress(KeyError):
+            ids.add(model.geom(name).id)
+    return frozenset(ids)
+
+
+def _see_through(scene: mujoco.MjvScene, geom_ids: frozenset[int], alpha: float) -> None:
+    """Make the scene's copies of the model geoms ``geom_ids`` translucent (this view only)."""
+    geom_type = mujoco.mjtObj.mjOBJ_GEOM
+    for k in range(scene.ngeom):
+        geom = scene.geoms[k]
+        if geom.objtype == geom_type and geom.objid in geom_ids:
+            geom.rgba[3] = alpha
+
+
+def _flatten_rings(scene: mujoco.MjvScene, geom_ids: frozenset[int], half_width_m: float) -> None:
+    """Redraw the scene's copies of the ring boxes ``geom_ids`` as thin lines on the floor:
+    ``RING_PICTURE_THICKNESS_M`` thick, at least ``half_width_m`` in radial half-width and
+    ``RING_PICTURE_OVERLAP`` longer."""
+    geom_type = mujoco.mjtObj.mjOBJ_GEOM
+    for k in range(scene.ngeom):
+        geom = scene.geoms[k]
+        if geom.objtype == geom_type and geom.objid in geom_ids:
+            geom.size[0] = max(geom.size[0], half_width_m)
+            geom.size[1] *= RING_PICTURE_OVERLAP
+            geom.size[2] = 0.5 * RING_PICTURE_THICKNESS_M
+            geom.pos[2] = 0.5 * RING_PICTURE_THICKNESS_M
+
+
 class _ViewTarget:
     """A view's scene, camera and (for the fixed ``top`` camera) its cached background."""
 
@@ -264,9 +314,24 @@ class SceneRenderer:
         model.geom_group[static] = STATIC_GROUP
         self.views = layout_views(video)
         top_id = model.camera(CAMERAS["top"]).id
+        self._line_m = ring_width_m(spec)
         for view in self.views:
             if view.camera == "top":
-                model.cam_pos[top_id, 2] = top_camera_height_m(spec, view.width / view.height)
+                height_m = top_camera_height_m(spec, view.width / view.height)
+                model.cam_pos[top_id, 2] = height_m
+                tan_half = math.tan(math.radians(model.cam_fovy[top_id]) / 2.0)
+                m_per_px = 2.0 * height_m * tan_half / view.height
+                self._line_m = max(self._line_m, MIN_LINE_PX * m_per_px)
+        self._ring_ids = _geom_ids(
+            model,
+            tuple(
+                model.geom(i).name
+                for i in range(model.ngeom)
+                if model.geom(i).name.startswith(
+                    (ARENA_NAMES.fence_ring_prefix, ARENA_NAMES.orbit_ring_prefix)
+                )
+            ),
+        )
         self._root_qpos = int(model.jnt_qposadr[model.joint(ARENA_NAMES.root_joint).id])
         self._qpos0 = model.qpos0.copy()
         self._full = mujoco.MjvOption()
@@ -276,9 +341,10 @@ class SceneRenderer:
         self._static.geomgroup[STATIC_GROUP] = 1
         self._dynamic = mujoco.MjvOption()
         self._trail_xy = np.asarray(trail_xy, float).reshape(-1, 2)
-        self._trail_width_m = TRAIL_WIDTH_FACTOR * ring_width_m(spec)
+        self._trail_width_m = TRAIL_WIDTH_FACTOR * self._line_m
         self._trail = trail_geometry(self._trail_xy, self._trail_width_m, TRAIL_HEIGHT_M)
         self._trail_rgba = np.array(TRAIL_RGBA, np.float32)
+        self._xray_ids = _geom_ids(model, XRAY_GEOMS)
         self.cache_background = cache_background and self._composite_exact()
         self._gl = mujoco.GLContext(model.vis.global_.offwidth, model.vis.global_.offheight)
         self._gl.make_current()
@@ -342,6 +408,10 @@ class SceneRenderer:
             mujoco.mjv_updateScene(
                 self.model, self.data, option, None, target.camera, mujoco.mjtCatBit.mjCAT_ALL, target.scene
             )
+            if view.camera != "top":
+                _see_through(target.scene, self._xray_ids, XRAY_ALPHA)
+            elif not cached:
+                _flatten_rings(target.scene, self._ring_ids, self._line_m / 2.0)
             add_trail(target.scene, self._trail, count, self._trail_rgba)
             if link is not None:
                 add_trail(target.scene, link, 1, self._trail_rgba)
@@ -366,6 +436,7 @@ class SceneRenderer:
         mujoco.mjv_updateScene(
             self.model, self.data, self._static, None, target.camera, mujoco.mjtCatBit.mjCAT_ALL, target.scene
         )
+        _flatten_rings(target.scene, self._ring_ids, self._line_m / 2.0)
         mujoco.mjr_render(target.rect, target.scene, self._context)
         mujoco.mjr_readPixels(target.rgb, target.depth, target.rect, self._context)
         target.background_rgb = target.rgb.copy()
