@@ -17,4 +17,4 @@ controller:
   root: small
   rate_hz: 100
   baseline_gain: 1.0
-video: {enabled: true, fps: 30, width: 1280, height: 720}
+video: {enabled: true, fps: 30, width: 1280, height: 720, path: videos/compare_baseline.mp4}

@@ -21,4 +21,4 @@ sensors:
   position_noise_std: 0.0
   heading_noise_std_deg: 0.0
   seed: 0
-video: {enabled: true, fps: 30, width: 1280, height: 720}
+video: {enabled: true, fps: 30, width: 1280, height: 720, path: videos/khepera_experiment.mp4}

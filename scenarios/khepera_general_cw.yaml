@@ -3,7 +3,7 @@
 # barrier time constant 2 delta_T^2 / kappa of about 5 s (see `check`).
 name: khepera_general_cw
 backend: physics
-duration: 60.0
+duration: 30.0
 geometry:
   orbit: {center: [0.4, 0.3], radius: 0.7, direction: cw}
   fence: {center: [0.15, 0.6], radius: 1.3}
@@ -16,4 +16,4 @@ controller:
   kappa: 0.7
   root: large
   rate_hz: 100
-video: {enabled: true, fps: 30, width: 1280, height: 720, layout: side_by_side}
+video: {enabled: true, fps: 30, width: 1280, height: 720, layout: pip, path: videos/khepera_general_cw.mp4}

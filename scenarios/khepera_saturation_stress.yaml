@@ -16,4 +16,4 @@ controller:
   kappa: 0.02
   root: small
   rate_hz: 100
-video: {enabled: true, fps: 30, width: 1280, height: 720}
+video: {enabled: true, fps: 30, width: 1280, height: 720, path: videos/khepera_saturation_stress.mp4}

@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from geofence_mujoco.errors import ConfigError, InfeasibleStartError, SimulationError
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError, RenderError, SimulationError
 from geofence_mujoco.report import a_priori, format_report
 from geofence_mujoco.runner import (
     EXIT_BREACH_OR_INFEASIBLE,
@@ -47,6 +47,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-video", action="store_true", help="skip the MP4")
     run.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
     run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
+    compare = sub.add_parser(
+        "compare", parents=[common], help="run two variants from the same start, side-by-side video"
+    )
+    compare.add_argument(
+        "--against",
+        action="append",
+        default=None,
+        metavar="KEY=VALUE",
+        help="what the second variant changes (repeatable; default controller.law=baseline)",
+    )
+    compare.add_argument("--out", type=Path, default=None, help="folder (default runs/<name>-compare/)")
+    compare.add_argument("--no-video", action="store_true", help="skip the side-by-side MP4")
+    compare.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
+    compare.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     sub.add_parser(
         "sweep",
         add_help=False,
@@ -68,8 +82,12 @@ def main(argv: list[str] | None = None) -> int:
         scenario = load_scenario(args.scenario, args.overrides)
         if args.command == "check":
             return _check(scenario, args.json)
+        if args.command == "compare":
+            return _compare(args, scenario)
         if args.video is not None and args.video.suffix != ".mp4":
             raise ConfigError("--video", str(args.video), "must be a file path ending in .mp4")
+        if args.workers is not None and args.workers < 1:
+            raise ConfigError("--workers", args.workers, "must be an integer >= 1")
         out_dir = args.out if args.out is not None else Path("runs") / scenario.name
         outcome = run_scenario(
             scenario,
@@ -88,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     except SimulationError as err:
         print(f"simulation error: {err}", file=sys.stderr)
         return EXIT_SIMULATION_ERROR
+    except RenderError as err:
+        print(f"video error: {str(err).splitlines()[0]} (the run folder was not written)", file=sys.stderr)
+        return EXIT_SIMULATION_ERROR
     s = outcome.summary
     verdict = "stayed inside the fence" if s["contained"] else "LEFT THE FENCE"
     print(
@@ -99,6 +120,33 @@ def main(argv: list[str] | None = None) -> int:
     if s["status"] != "ok":
         print(f"simulation error: {s.get('error')}", file=sys.stderr)
     return outcome.exit_code
+
+
+def _compare(args, first) -> int:
+    from geofence_mujoco.compare import DEFAULT_AGAINST, run_comparison
+
+    if args.video is not None and args.video.suffix != ".mp4":
+        raise ConfigError("--video", str(args.video), "must be a file path ending in .mp4")
+    against = list(args.against or DEFAULT_AGAINST)
+    second = load_scenario(args.scenario, [*args.overrides, *against])
+    out_dir = args.out if args.out is not None else Path("runs") / f"{first.name}-compare"
+    report = run_comparison(
+        first,
+        second,
+        out_dir,
+        video=not args.no_video,
+        video_path=args.video,
+        progress=False if args.no_progress else None,
+    )
+    for label, figures in report["variants"].items():
+        verdict = "stayed inside" if figures["contained"] else "LEFT THE FENCE"
+        print(
+            f"{label:>14}: {verdict}; min fence margin {figures['min_fence_margin_m']:+.4f} m, "
+            f"final orbit error {figures['final_orbit_error_m']:.4f} m"
+        )
+    print(f"-> {out_dir}" + (f", video {report['video']['path']}" if "video" in report else ""))
+    contained = [figures["contained"] for figures in report["variants"].values()]
+    return EXIT_OK if contained[0] else EXIT_BREACH_OR_INFEASIBLE
 
 
 def _check(scenario, as_json: bool) -> int:

@@ -46,3 +46,7 @@ class SimulationError(GeofenceError):
     def __init__(self, message: str, partial: object | None = None) -> None:
         super().__init__(message)
         self.partial = partial
+
+
+class RenderError(GeofenceError, RuntimeError):
+    """Rendering or encoding the video failed (a render worker's traceback is in the message)."""

@@ -8,8 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
+from geofence_mujoco.control import MobiusLaw
 from geofence_mujoco.errors import SimulationError
 from geofence_mujoco.kinematic import UnicyclePlant
 from geofence_mujoco.plots import plot_run
@@ -64,6 +66,72 @@ def _chain(*callbacks):
     return call
 
 
+@dataclass(frozen=True)
+class Simulation:
+    """A finished simulation, before anything is written."""
+
+    scenario: Scenario
+    law: MobiusLaw
+    cols: dict[str, np.ndarray]
+    summary: dict[str, Any]
+    qpos_frames: np.ndarray | None
+    """MuJoCo state at each video frame's row (physics runs recorded for video), else None."""
+    exit_code: int
+
+
+def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool = False) -> Simulation:
+    """Run ``scenario`` in memory: loop, derived columns and summary.
+
+    Args:
+        scenario: validated scenario.
+        record_frames: keep the physics state at every video frame (for rendering later).
+        progress: show a progress bar.
+
+    Raises:
+        ConfigError: invalid geometry for the controller.
+        InfeasibleStartError: infeasible start without ``robot.prealign``.
+    """
+    law = make_law(scenario)
+    prealign = check_start(scenario, law)
+    plant = make_plant(scenario)
+    recorder = None
+    if record_frames and hasattr(plant, "qpos"):
+        rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
+        recorder = QposRecorder(plant, rows)
+    on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, progress), recorder)
+    status, message = "ok", None
+    try:
+        loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step)
+    except SimulationError as err:
+        if err.partial is None or len(err.partial.columns["t"]) == 0:
+            raise
+        loop, status, message = err.partial, "simulation_error", str(err)
+    cols = derive_columns(scenario, law, loop)
+    warnings = list(getattr(plant, "warnings", []))
+    summary = summarize(scenario, law, loop, cols, extra={"status": status, "warnings": warnings})
+    if message:
+        summary["error"] = message
+    exit_code = EXIT_OK
+    if status != "ok":
+        exit_code = EXIT_SIMULATION_ERROR
+    elif not summary["contained"]:
+        exit_code = EXIT_BREACH_OR_INFEASIBLE
+    summary["exit_code"] = exit_code
+    qpos = recorder.frames() if recorder is not None else None
+    return Simulation(scenario, law, cols, summary, qpos, exit_code)
+
+
+def write_run_folder(sim: Simulation, staging: Path, *, write_plots: bool = True) -> None:
+    """``log.csv``, ``summary.json``, ``scenario.yaml`` and the plots of a simulation."""
+    write_csv(staging / "log.csv", sim.cols)
+    write_json(staging / "summary.json", sim.summary)
+    (staging / "scenario.yaml").write_text(
+        yaml.safe_dump(sim.scenario.to_dict(), sort_keys=False), encoding="utf-8"
+    )
+    if write_plots:
+        plot_run(sim.scenario, sim.law, sim.cols, staging)
+
+
 def run_scenario(
     scenario: Scenario,
     out_dir: Path | None,
@@ -90,59 +158,23 @@ def run_scenario(
         ConfigError: invalid geometry for the controller.
         InfeasibleStartError: infeasible start without ``robot.prealign``.
     """
-    law = make_law(scenario)
-    prealign = check_start(scenario, law)
-    plant = make_plant(scenario)
     show = sys.stderr.isatty() if progress is None else progress
     want_video = video and scenario.video.enabled and out_dir is not None
-    recorder = None
-    if want_video and hasattr(plant, "qpos"):
-        rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
-        recorder = QposRecorder(plant, rows)
-    on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, show), recorder)
-    status, message = "ok", None
-    try:
-        loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step)
-    except SimulationError as err:
-        if err.partial is None or len(err.partial.columns["t"]) == 0:
-            raise
-        loop, status, message = err.partial, "simulation_error", str(err)
-    cols = derive_columns(scenario, law, loop)
-    warnings = list(getattr(plant, "warnings", []))
-    summary = summarize(scenario, law, loop, cols, extra={"status": status, "warnings": warnings})
-    if message:
-        summary["error"] = message
-    exit_code = EXIT_OK
-    if status != "ok":
-        exit_code = EXIT_SIMULATION_ERROR
-    elif not summary["contained"]:
-        exit_code = EXIT_BREACH_OR_INFEASIBLE
-    summary["exit_code"] = exit_code
+    sim = simulate(scenario, record_frames=want_video, progress=show)
     if out_dir is not None:
         with atomic_directory(out_dir) as staging:
-            write_csv(staging / "log.csv", cols)
-            write_json(staging / "summary.json", summary)
-            (staging / "scenario.yaml").write_text(
-                yaml.safe_dump(scenario.to_dict(), sort_keys=False), encoding="utf-8"
-            )
-            if write_plots:
-                plot_run(scenario, law, cols, staging)
+            write_run_folder(sim, staging, write_plots=write_plots)
             if want_video:
                 from geofence_mujoco.video.pipeline import render_video
 
                 target = video_path or (Path(scenario.video.path) if scenario.video.path else None)
                 staged = staging / "video.mp4"
                 info = render_video(
-                    scenario,
-                    cols,
-                    recorder.frames() if recorder is not None else None,
-                    staged,
-                    workers=workers,
-                    progress=show,
+                    scenario, sim.cols, sim.qpos_frames, staged, workers=workers, progress=show
                 )
-                summary["video"] = {**info, "path": str(target or out_dir / "video.mp4")}
-                write_json(staging / "summary.json", summary)
+                sim.summary["video"] = {**info, "path": str(target or out_dir / "video.mp4")}
+                write_json(staging / "summary.json", sim.summary)
                 if target is not None:
                     target.parent.mkdir(parents=True, exist_ok=True)
                     shutil.move(staged, target)
-    return RunOutcome(summary, out_dir, exit_code)
+    return RunOutcome(sim.summary, out_dir, sim.exit_code)

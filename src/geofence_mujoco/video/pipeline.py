@@ -28,6 +28,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from geofence_mujoco.errors import RenderError
 from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.video.frames import frame_rows
 from geofence_mujoco.video.hud import (
@@ -69,10 +70,6 @@ START_METHOD = "spawn"
 
 LP_THREADS_ENV = "LP_NUM_THREADS"
 """Mesa llvmpipe's rasterizer thread count; read when a process creates its first GL context."""
-
-
-class RenderError(RuntimeError):
-    """A render worker failed; the message carries its traceback."""
 
 
 @dataclass(frozen=True)

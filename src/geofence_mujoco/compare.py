@@ -1,0 +1,114 @@
+"""Two variants of one scenario from the same start, with one side-by-side video.
+
+The default pits the scenario (normally the Möbius law) against ``controller.law=baseline``:
+``geofence-mujoco compare SCENARIO.yaml``. Each variant gets its own run folder inside the
+comparison folder; ``compare.json`` puts their key figures next to each other and
+``compare.mp4`` shows them left and right, each half rendered with the variant's own HUD.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+from geofence_mujoco.runlog import atomic_directory, write_json
+from geofence_mujoco.runner import Simulation, simulate, write_run_folder
+from geofence_mujoco.scenario import Scenario
+
+DEFAULT_AGAINST = ("controller.law=baseline",)
+COMPARED_KEYS = (
+    "contained", "body_contained", "min_fence_margin_m", "final_orbit_error_m", "converged",
+    "convergence_time_s", "max_E_over_delta_T", "saturated_fraction", "max_wheel_speed_mps",
+)  # fmt: skip
+
+
+def variant_label(scenario: Scenario) -> str:
+    """Folder name of a variant: its law, and root for the Möbius law."""
+    ctrl = scenario.controller
+    return f"mobius_{ctrl.root}" if ctrl.law == "mobius" else ctrl.law
+
+
+def run_comparison(
+    first: Scenario,
+    second: Scenario,
+    out_dir: Path,
+    *,
+    video: bool = True,
+    video_path: Path | None = None,
+    progress: bool | None = None,
+) -> dict[str, Any]:
+    """Simulate both scenarios, write both run folders, ``compare.json`` and the video.
+
+    Returns:
+        The ``compare.json`` mapping: per variant label, the :data:`COMPARED_KEYS`.
+    """
+    show = sys.stderr.isatty() if progress is None else progress
+    want_video = video and first.video.enabled
+    sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
+    labels = [variant_label(s.scenario) for s in sims]
+    if labels[0] == labels[1]:
+        labels = [f"{labels[0]}_a", f"{labels[1]}_b"]
+    report = {
+        "scenario": first.name,
+        "variants": {
+            label: {k: s.summary[k] for k in COMPARED_KEYS} for label, s in zip(labels, sims, strict=True)
+        },
+    }
+    with atomic_directory(out_dir) as staging:
+        for label, sim in zip(labels, sims, strict=True):
+            (staging / label).mkdir()
+            write_run_folder(sim, staging / label)
+        if want_video:
+            target = video_path or (Path(first.video.path) if first.video.path else out_dir / "compare.mp4")
+            report["video"] = render_side_by_side(sims, staging / "compare.mp4", progress=show)
+            report["video"]["path"] = str(target)
+        write_json(staging / "compare.json", report)
+    if want_video and target != out_dir / "compare.mp4":
+        target.parent.mkdir(parents=True, exist_ok=True)
+        (out_dir / "compare.mp4").replace(target)
+    return report
+
+
+def render_side_by_side(sims: list[Simulation], out_path: Path, *, progress: bool = False) -> dict[str, Any]:
+    """Render each simulation at half the width and put the halves side by side."""
+    import numpy as np
+
+    from geofence_mujoco.video.encode import VideoWriter
+    from geofence_mujoco.video.pipeline import iter_frames, plan_frames
+
+    video = sims[0].scenario.video
+    half = (video.width // 2) // 2 * 2
+    plans = []
+    for sim in sims:
+        halved = dataclasses.replace(sim.scenario.video, width=half, layout="single", camera="top")
+        plans.append(plan_frames(dataclasses.replace(sim.scenario, video=halved), sim.cols, sim.qpos_frames))
+    n_frames = min(p.n_frames for p in plans)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_frames, desc="compare video", unit="frame", leave=False)
+    streams = [iter_frames(p, workers=1) for p in plans]
+    canvas = np.zeros((video.height, 2 * half, 3), np.uint8)
+    try:
+        with VideoWriter(out_path, 2 * half, video.height, video.fps, video.quality) as writer:
+            for _, left, right in zip(range(n_frames), *streams, strict=False):
+                canvas[:, :half] = left
+                canvas[:, half:] = right
+                writer.write(canvas)
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        for stream in streams:
+            stream.close()
+        if bar is not None:
+            bar.close()
+    return {
+        "frames": writer.frames,
+        "width": 2 * half,
+        "height": video.height,
+        "fps": video.fps,
+        "codec": writer.codec,
+    }

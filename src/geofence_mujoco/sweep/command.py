@@ -1,0 +1,172 @@
+"""``geofence-mujoco sweep SWEEP.yaml``: plan, validate and run a Monte Carlo sweep.
+
+Exit codes: 0 every run that could start stayed inside the fence; 1 the sweep completed but
+some run breached the fence; 2 invalid input (one line naming the field, nothing written,
+no run started); 3 a run diverged or failed; 130 interrupted (finished runs are saved: the
+same command resumes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import signal
+import sys
+from pathlib import Path
+
+from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.sweep.driver import SweepInterruptedError, run_sweep
+from geofence_mujoco.sweep.executors import DASK_HINT, EXECUTORS, default_workers, make_executor
+from geofence_mujoco.sweep.plan import plan_sweep
+from geofence_mujoco.sweep.spec import load_sweep
+from geofence_mujoco.sweep.stats import CONFIDENCE
+from geofence_mujoco.sweep.store import ResultStore
+
+EXIT_INVALID_INPUT = 2
+EXIT_FAILED = 3
+EXIT_INTERRUPTED = 130
+DEFAULT_ROOT = Path("runs") / "sweeps"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        self.exit(EXIT_INVALID_INPUT, f"error: sweep: {message} (see 'geofence-mujoco sweep --help')\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="geofence-mujoco sweep",
+        description="Run a Monte Carlo sweep of scenarios (see sweeps/README.md for the file format).",
+    )
+    parser.add_argument("sweep", type=Path, help="sweep YAML file")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a sweep-file value, e.g. --set samples=5 or --set set.duration=10 (repeatable)",
+    )
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/sweeps/<name>/)")
+    parser.add_argument("--executor", choices=EXECUTORS, default="local", help="where runs execute")
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: start a local cluster)",
+    )
+    parser.add_argument("--restart", action="store_true", help="discard earlier results in the output folder")
+    parser.add_argument("--check", action="store_true", help="validate and plan only; print the plan")
+    bar = parser.add_mutually_exclusive_group()
+    bar.add_argument(
+        "--progress", dest="progress", action="store_const", const=True, help="always show progress"
+    )
+    bar.add_argument(
+        "--no-progress", dest="progress", action="store_const", const=False, help="never show progress"
+    )
+    return parser
+
+
+def main(argv: list[str]) -> int:
+    """Entry point of ``geofence-mujoco sweep``; returns the exit code."""
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exit_:
+        return int(exit_.code or 0)
+    show = sys.stderr.isatty() if args.progress is None else args.progress
+    try:
+        workers = default_workers() if args.workers is None else args.workers
+        _check_options(args, workers)
+        spec = load_sweep(args.sweep, args.overrides)
+        plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
+        out_dir = args.out if args.out is not None else DEFAULT_ROOT / spec.name
+        saved = ResultStore(out_dir).check(plan.digest, args.restart)
+        if args.check:
+            print(
+                f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
+                f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
+                f"digest {plan.digest[:16]}"
+            )
+            return 0
+        executor = make_executor(args.executor, workers, args.scheduler)
+    except ConfigError as err:
+        print(f"error: {args.sweep}: {err}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    except KeyboardInterrupt:
+        print("interrupted before any run started", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    previous = _on_sigterm(_interrupt)
+    try:
+        outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
+    except SweepInterruptedError as err:
+        print(f"interrupted: {err}; rerun the same command to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ConfigError as err:
+        print(f"error: {args.sweep}: {err}", file=sys.stderr)
+        return EXIT_INVALID_INPUT
+    except Exception as err:
+        print(f"error: the sweep stopped: {type(err).__name__}: {err}; rerun to resume", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        _on_sigterm(previous)
+        executor.close()
+    print(_verdict(outcome.report, outcome.n_executed, outcome.n_resumed, out_dir))
+    return outcome.exit_code
+
+
+def _check_options(args: argparse.Namespace, workers: int) -> None:
+    if workers < 1:
+        raise ConfigError("--workers", workers, "must be an integer >= 1")
+    if args.scheduler is not None and args.executor != "dask":
+        raise ConfigError("--scheduler", args.scheduler, "only applies with --executor dask")
+    if args.executor == "dask" and importlib.util.find_spec("distributed") is None:
+        raise ConfigError(
+            "--executor", "dask", f"needs dask.distributed, which is not installed: {DASK_HINT}"
+        )
+
+
+def _verdict(report: dict, executed: int, resumed: int, out_dir: Path) -> str:
+    overall = report["overall"]
+    counts = ", ".join(f"{n} {o}" for o, n in report["outcomes"].items() if n)
+    rate = ""
+    if overall["n_runs"]:
+        low, high = overall["containment_ci95"]
+        rate = (
+            f"; contained {overall['n_contained']}/{overall['n_runs']} = "
+            f"{100 * overall['containment_rate']:.2f} % ({100 * CONFIDENCE:.0f} % CI "
+            f"[{100 * low:.2f}, {100 * high:.2f}] %)"
+        )
+    return (
+        f"{report['sweep']}: {report['n_saved']} runs ({executed} run now, {resumed} resumed): "
+        f"{counts}{rate} -> {out_dir / 'report.md'}"
+    )
+
+
+def _plan_bar(total: int, enabled: bool):
+    if not enabled or total < 500:
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc="plan", unit="run", leave=False, mininterval=0.5)
+
+    def update(index: int) -> None:
+        bar.update(1)
+        if index == total - 1:
+            bar.close()
+
+    return update
+
+
+def _interrupt(_signum, _frame) -> None:
+    raise KeyboardInterrupt
+
+
+def _on_sigterm(handler):
+    """Install a SIGTERM handler; returns the previous one (None off the main thread)."""
+    if handler is None:
+        return None
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:
+        return None

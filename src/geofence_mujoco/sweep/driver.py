@@ -1,0 +1,151 @@
+"""Run a planned sweep: skip what is saved, execute the rest, save rows, write the report."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
+from geofence_mujoco.sweep.executors import Executor
+from geofence_mujoco.sweep.plan import PlannedRun, SweepPlan
+from geofence_mujoco.sweep.plots import plot_sweep
+from geofence_mujoco.sweep.report import build_report, write_report
+from geofence_mujoco.sweep.store import ResultStore
+
+EXIT_OK = 0
+EXIT_BREACH = 1
+EXIT_FAILED = 3
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What a sweep invocation did.
+
+    Attributes:
+        rows: every saved row of the sweep (earlier invocations included), by run index.
+        n_resumed: rows that were already saved when this invocation started [-].
+        n_executed: runs simulated by this invocation [-].
+        report: the report data (``report.json``).
+        out_dir: the output folder.
+        exit_code: 3 if a run failed, else 1 if a run breached the fence, else 0.
+    """
+
+    rows: list[dict[str, Any]]
+    n_resumed: int
+    n_executed: int
+    report: dict[str, Any]
+    out_dir: Path
+    exit_code: int
+
+
+class SweepInterruptedError(Exception):
+    """The sweep stopped early (Ctrl-C, SIGTERM, or a hook raised); finished rows are saved."""
+
+    def __init__(self, saved: int, total: int, out_dir: Path) -> None:
+        super().__init__(f"{saved} of {total} runs saved in {out_dir}")
+        self.saved = saved
+        self.total = total
+        self.out_dir = out_dir
+
+
+def run_sweep(
+    plan: SweepPlan,
+    out_dir: Path,
+    executor: Executor,
+    *,
+    restart: bool = False,
+    progress: bool | None = None,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> SweepOutcome:
+    """Execute the runs of ``plan`` not yet saved in ``out_dir`` and write the report.
+
+    Args:
+        plan: the validated plan.
+        out_dir: the output folder (created here).
+        executor: where runs execute.
+        restart: discard rows saved by an earlier invocation.
+        progress: show a progress bar with ETA (default: when stderr is a terminal).
+        on_row: called with each row this invocation executes, once it is queued for
+            saving (a test hook; raising in it stops the sweep like Ctrl-C does).
+
+    Raises:
+        ConfigError: ``out_dir`` holds another sweep's results (before anything is written).
+        SweepInterruptedError: the sweep stopped early; rerun to resume.
+    """
+    store = ResultStore(out_dir)
+    store.check(plan.digest, restart)
+    spec = plan.spec
+    store.open(
+        {
+            "name": spec.name,
+            "sweep_file": str(spec.source),
+            "base_scenario": str(spec.base_path),
+            "n_runs": len(plan.runs),
+            "digest": plan.digest,
+        },
+        restart,
+    )
+    done = store.done()
+    by_index = {run.index: run for run in plan.runs}
+    for run in plan.runs:
+        if run.infeasible is not None and run.index not in done:
+            store.append({**_describe(run), "outcome": "infeasible", "message": run.infeasible})
+    tasks = [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None and r.index not in done]
+    show = sys.stderr.isatty() if progress is None else progress
+    executed = 0
+    bar = _bar(len(tasks), spec.name, show)
+    try:
+        with executor.results(tasks) as results:
+            for result in results:
+                row = {**_describe(by_index[result["run"]]), **result}
+                store.append(row)
+                executed += 1
+                if bar is not None:
+                    bar.update(1)
+                if on_row is not None:
+                    on_row(row)
+    except BaseException as err:
+        store.flush()
+        if isinstance(err, KeyboardInterrupt | SweepInterruptedError):
+            raise SweepInterruptedError(
+                len(done) + _count_new(store, done), len(plan.runs), out_dir
+            ) from None
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    store.flush()
+    rows = store.load()
+    if len(rows) == len(plan.runs):
+        store.consolidate(rows)
+    report = build_report(plan, rows)
+    figures = plot_sweep(plan, rows, out_dir) if rows else []
+    write_report(report, out_dir, figures)
+    return SweepOutcome(rows, len(done), executed, report, out_dir, exit_code(rows))
+
+
+def exit_code(rows: list[dict[str, Any]]) -> int:
+    """3 if any run failed, else 1 if any breached the fence, else 0."""
+    outcomes = {row["outcome"] for row in rows}
+    if outcomes & set(FAILED_OUTCOMES):
+        return EXIT_FAILED
+    return EXIT_BREACH if "breach" in outcomes else EXIT_OK
+
+
+def _describe(run: PlannedRun) -> dict[str, Any]:
+    return {"run": run.index, "cell": run.cell, "sample": run.sample, **dict(run.params)}
+
+
+def _count_new(store: ResultStore, done: set[int]) -> int:
+    return len(store.done() - done)
+
+
+def _bar(total: int, label: str, enabled: bool):
+    if not enabled or total == 0:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=label, unit="run", smoothing=0.05, mininterval=0.5, dynamic_ncols=True)

@@ -1,0 +1,86 @@
+"""One sweep run in a worker: simulate without writing files, return its result columns.
+
+The result is the run's outcome and every scalar of its ``summary.json``: nested
+mappings (``thm6``) are flattened to ``thm6.<key>``, the ``warnings`` list becomes
+``n_warnings``, and the summary's error text goes to ``message``. Outcomes:
+
+* ``contained``: the robot centre never left the fence;
+* ``breach``: it left the fence at some step;
+* ``infeasible``: the start cannot be run (no row of summary values);
+* ``simulation_error``: MuJoCo diverged (values cover the part that ran, if any);
+* ``error``: any other exception in the run (its type and text in ``message``).
+"""
+
+from __future__ import annotations
+
+import signal
+from dataclasses import dataclass
+from typing import Any
+
+from geofence_mujoco.errors import InfeasibleStartError, SimulationError
+from geofence_mujoco.runner import run_scenario
+from geofence_mujoco.scenario import Scenario
+
+OUTCOMES = ("contained", "breach", "infeasible", "simulation_error", "error")
+FAILED_OUTCOMES = ("simulation_error", "error")
+TIMING_COLUMNS = ("wall_time_s", "realtime_factor")
+"""Result columns measured on the clock: they differ between otherwise identical runs."""
+NESTED_KEYS = ("thm6",)
+"""Summary entries that are mappings, or None where they were not computed."""
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """What a worker needs for one run: its index and scenario."""
+
+    index: int
+    scenario: Scenario
+
+    def __post_init__(self) -> None:
+        if self.index < 0:
+            raise ValueError(f"run index must be >= 0, got {self.index}")
+
+
+def run_task(task: RunTask) -> dict[str, Any]:
+    """Run one task; never raises for a failed run, only reports it.
+
+    Returns:
+        ``{"run": index, "outcome": ..., "message": ..., <summary scalars>}``.
+    """
+    try:
+        summary = run_scenario(task.scenario, None, progress=False, write_plots=False).summary
+    except InfeasibleStartError as err:
+        return {"run": task.index, "outcome": "infeasible", "message": str(err)}
+    except SimulationError as err:
+        return {"run": task.index, "outcome": "simulation_error", "message": str(err)}
+    except Exception as err:
+        return {"run": task.index, "outcome": "error", "message": f"{type(err).__name__}: {err}"}
+    return {"run": task.index, **result_columns(summary)}
+
+
+def result_columns(summary: dict[str, Any]) -> dict[str, Any]:
+    """Outcome, message and the flattened scalars of a run summary."""
+    if summary.get("status", "ok") != "ok":
+        outcome = "simulation_error"
+    else:
+        outcome = "contained" if summary["contained"] else "breach"
+    row: dict[str, Any] = {"outcome": outcome, "message": summary.get("error")}
+    for key, value in summary.items():
+        if key == "error" or (key in NESTED_KEYS and value is None):
+            continue
+        if isinstance(value, dict):
+            row.update({f"{key}.{k}": v for k, v in value.items() if _scalar(v)})
+        elif key == "warnings":
+            row["n_warnings"] = len(value)
+        elif _scalar(value):
+            row[key] = value
+    return row
+
+
+def ignore_interrupts() -> None:
+    """Pool initializer: leave Ctrl-C to the parent, which stops the pool itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _scalar(value: Any) -> bool:
+    return value is None or isinstance(value, bool | int | float | str)

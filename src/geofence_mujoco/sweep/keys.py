@@ -1,0 +1,81 @@
+"""Dotted names of a scenario's settable values (``robot.start.x``), read off its dataclasses.
+
+A sweep file names scenario values by these dotted keys; this module lists them (so a typo
+gets a "did you mean"), and reads a value back from a validated
+:class:`~geofence_mujoco.scenario.Scenario`, where it has its checked type (a float field
+given as ``1`` reads back as ``1.0``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import typing
+from collections.abc import Iterable
+from typing import Any
+
+from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.scenario import Scenario
+
+RESERVED_KEYS = ("name", "version")
+"""Scenario keys a sweep may not set: the sweep names every run itself."""
+SUGGESTION_CUTOFF = 0.6
+"""Similarity [0, 1] above which a known name is offered as "did you mean" [-]."""
+
+
+@functools.cache
+def scenario_keys() -> tuple[str, ...]:
+    """Every leaf of the scenario schema as a dotted key, in schema order."""
+    return tuple(_leaves(Scenario, ""))
+
+
+def _leaves(cls: type, prefix: str) -> Iterable[str]:
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(hints[f.name]):
+            yield from _leaves(hints[f.name], f"{name}.")
+        else:
+            yield name
+
+
+def did_you_mean(word: str, options: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest option, or an empty string."""
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=SUGGESTION_CUTOFF)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def check_key(key: Any, field: str) -> str:
+    """Return ``key`` if it is a settable scenario key, else raise ConfigError at ``field``.
+
+    Args:
+        key: the dotted key as written in the sweep file.
+        field: where the key sits in the sweep file, for the message (``grid``).
+    """
+    if not isinstance(key, str) or key not in scenario_keys():
+        hint = did_you_mean(key, scenario_keys()) if isinstance(key, str) else ""
+        raise ConfigError(f"{field}.{key}", key, f"unknown scenario key; keys look like 'robot.speed'{hint}")
+    if key in RESERVED_KEYS:
+        raise ConfigError(f"{field}.{key}", key, "is set by the sweep itself and cannot be varied")
+    return key
+
+
+def read_value(scenario: Scenario, key: str) -> Any:
+    """The value of a dotted key in a validated scenario (tuples become lists)."""
+    value: Any = scenario
+    for part in key.split("."):
+        value = getattr(value, part)
+    return list(value) if isinstance(value, tuple) else value
+
+
+def set_value(data: dict[str, Any], key: str, value: Any) -> None:
+    """Set a dotted key in a raw scenario mapping, creating sections as needed."""
+    parts = key.split(".")
+    node = data
+    for i, part in enumerate(parts[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(".".join(parts[: i + 1]), child, "is not a section; cannot set a key in it")
+        node = child
+    node[parts[-1]] = value

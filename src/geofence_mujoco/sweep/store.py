@@ -1,0 +1,192 @@
+"""The results folder of a sweep: rows saved in batches, resumable, one Parquet file at the end.
+
+Layout of ``runs/sweeps/<name>/``:
+
+* ``sweep.json``: the manifest: sweep name, file, number of runs and the plan digest; a
+  folder whose digest differs from the sweep being started is never mixed with it;
+* ``parts/part-NNNNNN.parquet``: rows as they finish, one file per batch (at most
+  :data:`FLUSH_ROWS` rows or :data:`FLUSH_SECONDS` apart), each written to a temporary name
+  and renamed, so a killed sweep loses at most the batch in progress and never leaves a
+  torn file;
+* ``results.parquet``: every row sorted by run index, written when the sweep completes
+  (the parts are then removed).
+
+Rows are read back from ``results.parquet`` and the parts together; a run index found twice
+(a sweep killed while merging) is kept once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from geofence_mujoco.errors import ConfigError
+
+MANIFEST_NAME = "sweep.json"
+PARTS_DIR = "parts"
+RESULTS_NAME = "results.parquet"
+MANIFEST_FORMAT = 1
+FLUSH_ROWS = 50
+"""Rows per part file, at most [-]."""
+FLUSH_SECONDS = 10.0
+"""Longest time a finished row waits in memory before it is written [s]."""
+TMP_SUFFIX = ".tmp"
+
+
+class ResultStore:
+    """Reads and appends the rows of one sweep's output folder.
+
+    Args:
+        out_dir: the sweep's output folder (created by :meth:`open`, not before).
+    """
+
+    def __init__(self, out_dir: Path) -> None:
+        self.out_dir = Path(out_dir)
+        self._pending: list[dict[str, Any]] = []
+        self._last_flush = time.monotonic()
+        self._next_part = 0
+
+    @property
+    def manifest_path(self) -> Path:
+        """``sweep.json``."""
+        return self.out_dir / MANIFEST_NAME
+
+    @property
+    def results_path(self) -> Path:
+        """``results.parquet``."""
+        return self.out_dir / RESULTS_NAME
+
+    def check(self, digest: str, restart: bool) -> int:
+        """Whether the folder can take this sweep; returns how many rows it already holds.
+
+        Writes nothing.
+
+        Raises:
+            ConfigError: the folder holds rows of a different sweep definition (and
+                ``restart`` is off) or an unreadable manifest.
+        """
+        if restart or not self.out_dir.exists():
+            return 0
+        has_rows = self.results_path.exists() or any(self._part_files())
+        if not self.manifest_path.exists():
+            if has_rows:
+                raise ConfigError(
+                    "--out", str(self.out_dir), "holds sweep results without sweep.json; use --restart"
+                )
+            return 0
+        try:
+            manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as err:
+            raise ConfigError("--out", str(self.out_dir), f"has an unreadable sweep.json ({err})") from None
+        if manifest.get("digest") != digest:
+            raise ConfigError(
+                "--out",
+                str(self.out_dir),
+                "holds results of a different sweep definition (the sweep file, its base scenario or "
+                "the --set values changed); use another --out, or --restart to discard them",
+            )
+        return len(self.done()) if has_rows else 0
+
+    def open(self, manifest: dict[str, Any], restart: bool) -> None:
+        """Create the folder, discard old results if ``restart``, write the manifest."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        if restart:
+            shutil.rmtree(self.out_dir / PARTS_DIR, ignore_errors=True)
+            self.results_path.unlink(missing_ok=True)
+        parts = self.out_dir / PARTS_DIR
+        parts.mkdir(exist_ok=True)
+        for stale in parts.glob(f"*{TMP_SUFFIX}"):
+            stale.unlink(missing_ok=True)
+        numbers = [int(p.stem.split("-")[1]) for p in self._part_files()]
+        self._next_part = max(numbers, default=-1) + 1
+        if self.manifest_path.exists() and not restart:
+            return
+        record = {
+            "format": MANIFEST_FORMAT,
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            **manifest,
+        }
+        _atomic_write_text(self.manifest_path, json.dumps(record, indent=2) + "\n")
+
+    def done(self) -> set[int]:
+        """Run indices already saved."""
+        import pyarrow.parquet as pq
+
+        done: set[int] = set()
+        for path in self._row_files():
+            done.update(pq.read_table(path, columns=["run"]).column("run").to_pylist())
+        return done
+
+    def append(self, row: dict[str, Any]) -> None:
+        """Queue one row; writes a part file when the batch is full or old enough."""
+        self._pending.append(row)
+        if len(self._pending) >= FLUSH_ROWS or time.monotonic() - self._last_flush >= FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the queued rows as one part file (atomically)."""
+        self._last_flush = time.monotonic()
+        if not self._pending:
+            return
+        import pyarrow.parquet as pq
+
+        target = self.out_dir / PARTS_DIR / f"part-{self._next_part:06d}.parquet"
+        tmp = target.with_name(target.name + TMP_SUFFIX)
+        pq.write_table(_table(self._pending), tmp)
+        os.replace(tmp, target)
+        self._next_part += 1
+        self._pending = []
+
+    def load(self) -> list[dict[str, Any]]:
+        """Every saved row, sorted by run index, one per index."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        tables = [pq.read_table(path) for path in self._row_files()]
+        if not tables:
+            return []
+        rows = pa.concat_tables(tables, promote_options="permissive").to_pylist()
+        unique = {}
+        for row in rows:
+            unique.setdefault(row["run"], row)
+        return [unique[k] for k in sorted(unique)]
+
+    def consolidate(self, rows: list[dict[str, Any]]) -> Path:
+        """Write ``results.parquet`` from ``rows`` (see :meth:`load`) and remove the parts."""
+        import pyarrow.parquet as pq
+
+        tmp = self.results_path.with_name(RESULTS_NAME + TMP_SUFFIX)
+        pq.write_table(_table(rows), tmp)
+        os.replace(tmp, self.results_path)
+        for part in self._part_files():
+            part.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            (self.out_dir / PARTS_DIR).rmdir()
+        return self.results_path
+
+    def _part_files(self) -> list[Path]:
+        return sorted((self.out_dir / PARTS_DIR).glob("part-*.parquet"))
+
+    def _row_files(self) -> list[Path]:
+        main = [self.results_path] if self.results_path.exists() else []
+        return main + self._part_files()
+
+
+def _table(rows: list[dict[str, Any]]):
+    """A pyarrow table from rows that may lack some keys (missing values become null)."""
+    import pyarrow as pa
+
+    columns = list(dict.fromkeys(key for row in rows for key in row))
+    return pa.table({c: pa.array([row.get(c) for row in rows]) for c in columns})
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + TMP_SUFFIX)
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
