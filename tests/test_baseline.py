@@ -64,3 +64,27 @@ def test_shipped_comparison_baseline_leaves_the_fence_and_mobius_does_not():
     assert not baseline["contained"]
     assert baseline["min_fence_margin_m"] < -0.05
     assert math.isfinite(baseline["final_orbit_error_m"])
+
+
+def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, capsys):
+    import json
+
+    import av
+
+    from geofence_mujoco.cli import main
+
+    out = tmp_path / "cmp"
+    args = ["compare", str(SCENARIOS / "compare_baseline.yaml"), "--out", str(out), "--video", str(tmp_path / "c.mp4"),
+            "--no-progress", "--set", "duration=2", "--set", "video.width=320", "--set", "video.height=240"]  # fmt: skip
+    assert main(args) == 0
+    report = json.loads((out / "compare.json").read_text())
+    assert set(report["variants"]) == {"mobius_small", "baseline"}
+    for label in report["variants"]:
+        assert (out / label / "summary.json").is_file() and (out / label / "log.csv").is_file()
+    baseline_summary = json.loads((out / "baseline" / "summary.json").read_text())
+    assert baseline_summary["scenario"] == "compare_baseline"
+    with av.open(str(tmp_path / "c.mp4")) as container:
+        stream = container.streams.video[0]
+        assert (stream.codec_context.name, stream.width, stream.height) == ("h264", 320, 240)
+        assert sum(1 for _ in container.decode(stream)) == 60
+    assert "baseline" in capsys.readouterr().out
