@@ -74,8 +74,11 @@ def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, caps
     from geofence_mujoco.cli import main
 
     out = tmp_path / "cmp"
-    args = ["compare", str(SCENARIOS / "compare_baseline.yaml"), "--out", str(out), "--video", str(tmp_path / "c.mp4"),
-            "--no-progress", "--set", "duration=2", "--set", "video.width=320", "--set", "video.height=240"]  # fmt: skip
+    args = [
+        "compare", str(SCENARIOS / "compare_baseline.yaml"), "--out", str(out),
+        "--video", str(tmp_path / "c.mp4"), "--no-progress",
+        "--set", "duration=2", "--set", "video.width=320", "--set", "video.height=240",
+    ]  # fmt: skip
     assert main(args) == 0
     report = json.loads((out / "compare.json").read_text())
     assert set(report["variants"]) == {"mobius_small", "baseline"}
