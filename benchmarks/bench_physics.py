@@ -23,16 +23,23 @@ from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.runlog import derive_columns, summarize, write_csv
 from geofence_mujoco.scenario import load_scenario
 from geofence_mujoco.simulation import check_start, make_law, run_loop
+from geofence_mujoco.wheels import WheelCommand
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def bare_physics(scenario) -> float:
-    """Seconds for mj_step over the scenario's duration, one call per physics step."""
+def bare_physics(scenario, *, turning: bool) -> float:
+    """Seconds for mj_step over the scenario's duration, one call per physics step.
+
+    ``turning``: hold the steady-orbit wheel speeds v -+ (d_w / 2) v / r_d (the motion the
+    controlled run mostly makes; contacts cost more while turning), else drive straight.
+    """
     plant = PhysicsPlant(scenario)
     model, data = plant.model, plant.data
     n = round(scenario.duration / scenario.physics.timestep)
-    data.ctrl[:] = scenario.robot.speed / scenario.robot.wheel_radius
+    robot = scenario.robot
+    half = 0.5 * robot.wheel_separation * robot.speed / scenario.geometry.orbit.radius if turning else 0.0
+    plant.apply(WheelCommand(robot.speed - half, robot.speed + half, False))
     start = time.perf_counter()
     for _ in range(n):
         mujoco.mj_step(model, data)
@@ -58,18 +65,23 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(args.scenario, ["duration=60"])
     with tempfile.TemporaryDirectory() as tmp:
-        bare, full = [], []
+        bare, straight, full = [], [], []
         for _ in range(args.repeats):
-            bare.append(bare_physics(scenario))
+            bare.append(bare_physics(scenario, turning=True))
+            straight.append(bare_physics(scenario, turning=False))
             full.append(full_run(scenario, Path(tmp)))
     steps = round(scenario.duration / scenario.physics.timestep)
     print(
         f"scenario            {scenario.name}, 60 s, {steps} physics steps, "
         f"{scenario.n_control_steps} control steps"
     )
-    print(f"bare mj_step loop   best {min(bare):.3f} s  ({steps / min(bare):,.0f} steps/s)")
+    print(
+        f"bare mj_step loop   best {min(bare):.3f} s  ({steps / min(bare):,.0f} steps/s, steady-orbit wheels)"
+    )
+    print(f"  (driving straight  best {min(straight):.3f} s)")
     print(f"full run            best {min(full):.3f} s  (controller, noise, logging, summary, log.csv)")
     print(f"ratio full / bare   {min(full) / min(bare):.2f}  (target <= 2.0)")
+    print(f"  (vs straight       {min(full) / min(straight):.2f})")
 
 
 if __name__ == "__main__":
