@@ -29,7 +29,7 @@ from geofence_mujoco.video.hud import fence_warn_threshold_m, hud_lines
 from geofence_mujoco.video.trail import simplify_trail
 
 WIDTH, HEIGHT, FPS = 320, 240, 10
-SMALL_VIDEO = [f"video.width={WIDTH}", f"video.height={HEIGHT}", f"video.fps={FPS}"]
+SMALL_VIDEO = [f"video.width={WIDTH}", f"video.height={HEIGHT}", f"video.fps={FPS}", "video.path="]
 NUMBER = re.compile(r"[-+]?\d+\.(\d+)")
 
 

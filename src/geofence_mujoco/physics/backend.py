@@ -10,6 +10,8 @@ with a :class:`~geofence_mujoco.errors.SimulationError`.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import os
 
@@ -23,6 +25,9 @@ from geofence_mujoco.physics.arena import ARENA_NAMES, ArenaSpec, compile_physic
 from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.simulation import start_pose
 from geofence_mujoco.wheels import WheelCommand
+
+MODEL_CACHE_SIZE = 8
+"""Compiled arenas kept per process (one per distinct geometry) [-]."""
 
 WARNING_NAMES = {
     int(value): name for name, value in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
@@ -49,18 +54,41 @@ def arena_spec(scenario: Scenario) -> ArenaSpec:
     )
 
 
+@functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
+def _compiled_arena(spec: ArenaSpec) -> mujoco.MjModel:
+    """The compiled arena of ``spec`` (whose start pose is the origin), shared by runs."""
+    return compile_physics(spec).model.ptr
+
+
+def _place(model: mujoco.MjModel, data: mujoco.MjData, x_m: float, y_m: float, heading_rad: float) -> None:
+    """Put the robot's free joint at (x, y, heading), at its resting height."""
+    adr = int(model.joint(ARENA_NAMES.root_joint).qposadr[0])
+    data.qpos[adr : adr + 2] = x_m, y_m
+    data.qpos[adr + 3 : adr + 7] = math.cos(heading_rad / 2.0), 0.0, 0.0, math.sin(heading_rad / 2.0)
+
+
 class PhysicsPlant:
     """A compiled arena driven through its wheel actuators.
 
+    The compiled model depends only on the fence, orbit, limits, timestep and buffer size,
+    so it is built once per geometry (:func:`_compiled_arena`, a per-process cache that
+    makes sweeps cheaper) and each plant gets fresh ``MjData`` with the robot placed at
+    the scenario's start pose.
+
     Attributes:
-        physics: the dm_control ``Physics`` (named access for tests and tools).
+        model: the compiled ``MjModel`` (shared; do not modify).
+        data: this run's ``MjData``.
         warnings: MuJoCo warnings seen, as ``"NAME (count)"`` strings.
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        self.physics = compile_physics(arena_spec(scenario))
-        self.model = self.physics.model.ptr
-        self.data = self.physics.data.ptr
+        spec = arena_spec(scenario)
+        self.model = _compiled_arena(
+            dataclasses.replace(spec, start_x_m=0.0, start_y_m=0.0, start_heading_rad=0.0)
+        )
+        self.data = mujoco.MjData(self.model)
+        _place(self.model, self.data, spec.start_x_m, spec.start_y_m, spec.start_heading_rad)
+        mujoco.mj_forward(self.model, self.data)
         self.warnings: list[str] = []
         n = ARENA_NAMES
         self._radius_m = scenario.robot.wheel_radius
