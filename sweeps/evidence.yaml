@@ -6,13 +6,13 @@
 # feasible set, and every grid cell sees the same 1000 starts and sensor seeds
 # (paired: true), so rows differ only by controller, saturation strategy and noise.
 #
-#   geofence-mujoco sweep sweeps/evidence.yaml            # 18 cells x 1000 = 18000 runs
+#   geofence-mujoco sweep sweeps/evidence.yaml   # 18 cells x 334 = 6012 runs; every README row (law x noise, law, saturation) aggregates >= 1002
 #   geofence-mujoco sweep sweeps/evidence.yaml --set samples=2 --out /tmp/evidence-check
 version: 1
 name: evidence
 base: ../scenarios/khepera_experiment.yaml
 seed: 20240601
-samples: 1000
+samples: 334
 paired: true
 set:
   duration: 30.0

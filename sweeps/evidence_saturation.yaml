@@ -4,14 +4,14 @@
 # the wheels rarely reach their limit (0.0 % of steps in most runs of a 54-run check; a few
 # % for starts close to the fence), so its three saturation rows differ little; here a
 # wheel is at its limit for about 50-95 % of the steps and the strategies differ.
-# Same design otherwise: physics, 30 s, random feasible starts, paired, 18 x 1000 runs.
+# Same design otherwise: physics, 30 s, random feasible starts, paired, 18 cells x 334 runs.
 #
 #   geofence-mujoco sweep sweeps/evidence_saturation.yaml
 version: 1
 name: evidence_saturation
 base: ../scenarios/khepera_saturation_stress.yaml
 seed: 20240601
-samples: 1000
+samples: 334
 paired: true
 set:
   duration: 30.0

@@ -67,15 +67,3 @@ def read_value(scenario: Scenario, key: str) -> Any:
     for part in key.split("."):
         value = getattr(value, part)
     return list(value) if isinstance(value, tuple) else value
-
-
-def set_value(data: dict[str, Any], key: str, value: Any) -> None:
-    """Set a dotted key in a raw scenario mapping, creating sections as needed."""
-    parts = key.split(".")
-    node = data
-    for i, part in enumerate(parts[:-1]):
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise ConfigError(".".join(parts[: i + 1]), child, "is not a section; cannot set a key in it")
-        node = child
-    node[parts[-1]] = value

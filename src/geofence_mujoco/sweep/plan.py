@@ -28,10 +28,10 @@ import numpy as np
 
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
 from geofence_mujoco.feasibility import heading_window
-from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario
+from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario, set_dotted
 from geofence_mujoco.simulation import check_start, make_law
 from geofence_mujoco.sweep.grid import cells
-from geofence_mujoco.sweep.keys import read_value, set_value
+from geofence_mujoco.sweep.keys import read_value
 from geofence_mujoco.sweep.spec import SweepSpec
 from geofence_mujoco.sweep.starts import draw_start
 
@@ -112,8 +112,8 @@ def plan_sweep(spec: SweepSpec, on_run: Callable[[int], None] | None = None) -> 
     """
     base = copy.deepcopy(spec.base)
     for key, value in spec.fixed:
-        set_value(base, key, value)
-    set_value(base, "video.enabled", False)
+        set_dotted(base, key, value)
+    set_dotted(base, "video.enabled", False)
     _check_levels(spec, base)
     runs = []
     digest = hashlib.sha256(json.dumps({"plan_format": PLAN_FORMAT}).encode())
@@ -122,7 +122,7 @@ def plan_sweep(spec: SweepSpec, on_run: Callable[[int], None] | None = None) -> 
         labels: list[tuple[str, Any]] = []
         for axis, level in zip(spec.axes, levels, strict=True):
             for key, value in axis.levels[level]:
-                set_value(cell_raw, key, value)
+                set_dotted(cell_raw, key, value)
             labels.append((axis.name, axis.labels[level]))
         for j in range(spec.samples):
             index = c * spec.samples + j
@@ -149,7 +149,7 @@ def _plan_run(
     drawn = {}
     for k, dist in enumerate(spec.random, start=1):
         drawn[dist.key] = dist.draw(run_generator(spec.seed, owner, k))
-        set_value(raw, dist.key, drawn[dist.key])
+        set_dotted(raw, dist.key, drawn[dist.key])
     raw["name"] = f"{spec.name}-{index:06d}"
     sampler = spec.start
     if sampler.draws_position:
@@ -217,7 +217,7 @@ def _check_levels(spec: SweepSpec, base: dict[str, Any]) -> None:
     for where, shown, overrides in probes:
         raw = copy.deepcopy(base)
         for key, value in overrides:
-            set_value(raw, key, value)
+            set_dotted(raw, key, value)
         raw["name"] = spec.name
         if spec.start.draws_position:
             _place_at_fence_centre(raw)

@@ -17,10 +17,10 @@ from typing import Any
 import yaml
 
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import NAME_PATTERN, read_yaml
+from geofence_mujoco.scenario import NAME_PATTERN, read_yaml, set_dotted
 from geofence_mujoco.sweep.distributions import Distribution, parse_distribution
 from geofence_mujoco.sweep.grid import GridAxis, Override, cell_count, parse_axis
-from geofence_mujoco.sweep.keys import check_key, did_you_mean, set_value
+from geofence_mujoco.sweep.keys import check_key, did_you_mean
 from geofence_mujoco.sweep.starts import StartSampler, parse_start
 
 SWEEP_VERSION = 1
@@ -169,7 +169,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
                 raise ConfigError(head, section, "is not a section; cannot set a key in it")
             section[rest] = value
         else:
-            set_value(data, key, value)
+            set_dotted(data, key, value)
     return data
 
 
