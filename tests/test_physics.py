@@ -203,3 +203,18 @@ def test_plant_health_check_raises_on_non_finite_state():
     plant.data.qpos[0] = float("inf")
     with pytest.raises(SimulationError):
         plant.advance(0.01)
+
+
+@pytest.mark.parametrize(
+    ("strategy", "contained"), [("clip", False), ("scale", True), ("turn_priority", True)]
+)
+def test_saturation_strategy_decides_containment_when_the_orbit_needs_more_than_the_limit(
+    strategy, contained
+):
+    """At 0.8 m/s the outer wheel needs 0.842 > 0.814 m/s on the 1 m orbit: per-wheel clipping
+    loses curvature and the robot drifts out; scaling or keeping omega hold the fence."""
+    s = physics_summary(
+        SCENARIOS / "khepera_experiment.yaml", "robot.speed=0.8", f"robot.saturation={strategy}"
+    )
+    assert s["saturated_fraction"] > 0.9
+    assert s["contained"] is contained, s["min_fence_margin_m"]
