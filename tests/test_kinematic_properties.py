@@ -95,3 +95,27 @@ def test_barrier_never_increases_on_the_ideal_unicycle(root):
     barrier = law.barrier(cols["E_abs"])
     assert np.max(np.diff(barrier)) < 1e-6
     assert barrier[-1] < 0.1 * barrier[0]
+
+
+def test_clockwise_scenario_is_the_mirror_image_of_its_counter_clockwise_twin():
+    """Reflect y -> -y: the fence (centred on the x axis) maps to itself, ccw becomes cw."""
+    from geofence_mujoco.runlog import derive_columns
+    from geofence_mujoco.runner import make_plant
+    from geofence_mujoco.simulation import check_start, run_loop
+
+    tracks = []
+    for direction, sign in (("ccw", 1.0), ("cw", -1.0)):
+        data = scenario_dict(
+            duration=15.0,
+            geometry={"orbit": {"direction": direction}},
+            robot={"start": {"x": -0.9, "y": sign * -0.6653, "heading_deg": sign * -60.0}},
+        )
+        scenario = parse_scenario(data)
+        law = make_law(scenario)
+        loop = run_loop(scenario, law, make_plant(scenario), prealign=check_start(scenario, law))
+        tracks.append(derive_columns(scenario, law, loop))
+    ccw, cw = tracks
+    np.testing.assert_allclose(cw["x"], ccw["x"], atol=1e-9)
+    np.testing.assert_allclose(cw["y"], -ccw["y"], atol=1e-9)
+    np.testing.assert_allclose(cw["omega_cmd"], -ccw["omega_cmd"], atol=1e-9)
+    np.testing.assert_allclose(cw["E_abs"], ccw["E_abs"], atol=1e-12)
