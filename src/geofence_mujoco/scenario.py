@@ -97,7 +97,7 @@ def _flag(default: Any = dataclasses.MISSING) -> Any:
 def _choice(default: Any, options: tuple[str, ...]) -> Any:
     def check(value: Any, path: str) -> str:
         if value not in options:
-            hint = _did_you_mean(value, options) if isinstance(value, str) else ""
+            hint = did_you_mean(value, options) if isinstance(value, str) else ""
             raise ConfigError(path, value, f"must be one of {list(options)}{hint}")
         return value
 
@@ -135,9 +135,26 @@ def _spec(default: Any, check: typing.Callable[[Any, str], Any]) -> Any:
     return field(default=default, metadata={"check": check})
 
 
-def _did_you_mean(word: str, options: typing.Iterable[str]) -> str:
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+SUGGESTION_CUTOFF = 0.6
+"""Similarity (difflib ratio) above which a known name is suggested for a misspelt one [-]."""
+
+
+def did_you_mean(word: str, options: typing.Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest option, or an empty string."""
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=SUGGESTION_CUTOFF)
     return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def reject_unknown_keys(data: dict[str, Any], allowed: typing.Iterable[str], path: str = "") -> None:
+    """Raise ConfigError at ``path.key`` for the first key of ``data`` not in ``allowed``."""
+    allowed = list(allowed)
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(
+                f"{path}.{key}" if path else str(key),
+                data[key],
+                f"unknown key; allowed: {allowed}{did_you_mean(str(key), allowed)}",
+            )
 
 
 # --- sections ---------------------------------------------------------------------------
@@ -344,14 +361,7 @@ def _build(cls: type, data: Any, path: str) -> Any:
         raise ConfigError(path or "scenario", data, "must be a mapping of keys to values")
     hints = _type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in fields:
-            where = f"{path}.{key}" if path else str(key)
-            raise ConfigError(
-                where,
-                data[key],
-                f"unknown key; allowed: {sorted(fields)}{_did_you_mean(str(key), fields)}",
-            )
+    reject_unknown_keys(data, sorted(fields), path)
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         where = f"{path}.{name}" if path else name

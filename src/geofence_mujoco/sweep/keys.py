@@ -9,19 +9,16 @@ given as ``1`` reads back as ``1.0``).
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
 import typing
 from collections.abc import Iterable
 from typing import Any
 
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.scenario import Scenario, did_you_mean
 
 RESERVED_KEYS = ("name", "version")
 """Scenario keys a sweep may not set: the sweep names every run itself."""
-SUGGESTION_CUTOFF = 0.6
-"""Similarity [0, 1] above which a known name is offered as "did you mean" [-]."""
 
 
 @functools.cache
@@ -38,12 +35,6 @@ def _leaves(cls: type, prefix: str) -> Iterable[str]:
             yield from _leaves(hints[f.name], f"{name}.")
         else:
             yield name
-
-
-def did_you_mean(word: str, options: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for the closest option, or an empty string."""
-    close = difflib.get_close_matches(word, list(options), n=1, cutoff=SUGGESTION_CUTOFF)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def check_key(key: Any, field: str) -> str:

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import NAME_PATTERN, read_yaml, set_dotted
+from geofence_mujoco.scenario import NAME_PATTERN, read_yaml, reject_unknown_keys, set_dotted
 from geofence_mujoco.sweep.distributions import Distribution, parse_distribution
 from geofence_mujoco.sweep.grid import GridAxis, Override, cell_count, parse_axis
 from geofence_mujoco.sweep.keys import check_key, did_you_mean
@@ -175,13 +175,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
 
 def parse_sweep(data: dict[str, Any], source: Path) -> SweepSpec:
     """Validate a raw sweep mapping read from ``source``."""
-    for key in data:
-        if key not in TOP_KEYS:
-            raise ConfigError(
-                str(key),
-                data[key],
-                f"unknown key; allowed: {list(TOP_KEYS)}" + did_you_mean(str(key), TOP_KEYS),
-            )
+    reject_unknown_keys(data, TOP_KEYS)
     version = data.get("version", SWEEP_VERSION)
     if version != SWEEP_VERSION or isinstance(version, bool):
         raise ConfigError("version", version, f"must be {SWEEP_VERSION}")

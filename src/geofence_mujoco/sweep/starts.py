@@ -27,7 +27,7 @@ import numpy as np
 
 from geofence_mujoco.errors import ConfigError
 from geofence_mujoco.feasibility import HeadingWindow, wrap_angle
-from geofence_mujoco.sweep.keys import did_you_mean
+from geofence_mujoco.scenario import did_you_mean, reject_unknown_keys
 
 REGIONS = ("fixed", "disc", "annulus")
 HEADINGS = ("fixed", "uniform", "feasible")
@@ -147,27 +147,14 @@ def parse_start(value: Any) -> StartSampler:
         return StartSampler()
     if not isinstance(value, dict):
         raise ConfigError("start", value, "must be a mapping with position, heading and redraw")
-    allowed = ("position", "heading", "redraw")
-    for key in value:
-        if key not in allowed:
-            raise ConfigError(
-                f"start.{key}",
-                value[key],
-                f"unknown key; allowed: {list(allowed)}" + did_you_mean(str(key), allowed),
-            )
+    reject_unknown_keys(value, ("position", "heading", "redraw"), "start")
     position = value.get("position", "fixed")
     if isinstance(position, str):
         position = {"region": position}
     if not isinstance(position, dict):
         raise ConfigError("start.position", position, "must be fixed, disc, or a mapping with region")
     names = {"region": "region", "margin": "margin_m", "inner": "inner_m", "outer": "outer_m"}
-    for key in position:
-        if key not in names:
-            raise ConfigError(
-                f"start.position.{key}",
-                position[key],
-                f"unknown key; allowed: {list(names)}" + did_you_mean(str(key), names),
-            )
+    reject_unknown_keys(position, names, "start.position")
     region = position.get("region", "disc")
     kwargs = {names[k]: v for k, v in position.items() if k != "region"}
     wanted = {"disc": {"margin_m"}, "annulus": {"inner_m", "outer_m"}, "fixed": set()}.get(region, set())
