@@ -11,6 +11,7 @@ robot:
   speed: 1.0
   wheel_speed_limit: .inf    # the paper's ideal unicycle: no wheel limit
 controller:
+  robust: {enabled: false}   # the paper's law as printed (Section 7 numbers)
   kappa: 0.02
   root: small
   rate_hz: 1000

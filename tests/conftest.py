@@ -16,6 +16,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "scenarios"
 
+# The paper's law as printed (robust layer off); tests of the robust layer switch it on.
 PAPER_KINEMATIC = {
     "name": "paper_test",
     "backend": "kinematic",
@@ -29,7 +30,7 @@ PAPER_KINEMATIC = {
         "speed": 1.0,
         "wheel_speed_limit": float("inf"),
     },
-    "controller": {"kappa": 0.02, "root": "small", "rate_hz": 500},
+    "controller": {"kappa": 0.02, "root": "small", "rate_hz": 500, "robust": {"enabled": False}},
     "video": {"enabled": False},
 }
 

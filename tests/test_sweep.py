@@ -420,7 +420,14 @@ def test_small_physics_sweep_with_two_workers(tmp_path):
         "base": str(SCENARIOS / "khepera_experiment.yaml"),
         "seed": 2,
         "samples": 4,
-        "set": {"duration": 2.0, "sensors.position_noise_std": 0.002, "sensors.heading_noise_std_deg": 0.5},
+        "set": {
+            "duration": 2.0,
+            "sensors.position_noise_std": 0.002,
+            "sensors.heading_noise_std_deg": 0.5,
+            "robot.prealign": True,
+            # The margin refuses some paper-feasible positions; this test is about the executor.
+            "controller.robust.sampled_margin": False,
+        },
         "random": {"sensors.seed": {"integers": [0, 1000]}},
         "start": {"position": "disc", "heading": "feasible", "redraw": 20},
     }

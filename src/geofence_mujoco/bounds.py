@@ -46,6 +46,9 @@ class Thm6Bounds(NamedTuple):
 def thm6_bounds(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> Thm6Bounds:
     """Evaluate Theorem ``thm6`` for a feasible start pose.
 
+    For the robust layer's law the barrier term uses its delta' and is capped at its
+    ``max_gain``; |E| and the position disc do not depend on the barrier.
+
     Raises:
         ValueError: the pose is not feasible (|E(0)| >= delta_T), where no bound exists.
     """
@@ -63,11 +66,19 @@ def thm6_bounds(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> T
     rho_min, rho_max = abs(a) - theta_ratio * delta, abs(a) + theta_ratio * delta
     sigma_abs = abs(law.sigma)
     speed_gain = law.speed_std / sigma_abs * abs(a / (1.0 - a * a))
+    barrier_delta = law.barrier_delta
+    if error0 >= barrier_delta:
+        raise ValueError(
+            f"|E(0)| = {error0:.6g} >= the robust barrier delta' = {barrier_delta:.6g}: "
+            "Theorem thm6 needs a feasible start"
+        )
+    barrier_ratio = error0 / barrier_delta
 
     def barrier_term(denominator: float) -> float:
-        return law.kappa / sigma_abs * rho_max / (delta * delta * denominator)
+        gain = min(law.kappa / (barrier_delta * barrier_delta * denominator), law.max_gain)
+        return gain * rho_max / sigma_abs
 
-    loose, tight = (1.0 - theta_ratio) ** 2, 1.0 - theta_ratio**2
+    loose, tight = (1.0 - barrier_ratio) ** 2, 1.0 - barrier_ratio**2
     big_omega_max = speed_gain * (1.0 + rho_max) ** 2 + barrier_term(loose)
     turn_part = speed_gain * ((1.0 + sigma_abs + rho_max) ** 2 - sigma_abs**2)
     center_std = -(a * a - nu * nu) / (a * (1.0 - nu * nu))

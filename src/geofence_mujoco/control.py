@@ -53,6 +53,10 @@ def _at_least(value, floor: float):
     return max(value, floor) if isinstance(value, float) else np.maximum(value, floor)
 
 
+def _at_most(value, ceiling: float):
+    return min(value, ceiling) if isinstance(value, float) else np.minimum(value, ceiling)
+
+
 def _sqrt(value):
     return math.sqrt(value) if isinstance(value, float) else np.sqrt(value)
 
@@ -92,7 +96,11 @@ class MobiusLaw:
         kappa: barrier gain, > 0. It acts in the transformed plane, so the same kappa
             behaves differently for different geometries.
         direction: ``"ccw"`` or ``"cw"`` circulation on the orbit.
-        barrier_floor: floor of the barrier denominator, as a fraction of delta_T^2.
+        barrier_floor: floor of the barrier denominator, as a fraction of delta^2.
+        barrier_radius: the delta of the barrier, delta_T (eq. ``delta_transformed``) when
+            None; the robust layer passes a tightened delta' < delta_T.
+        max_gain: cap on the barrier gain g = kappa / (delta^2 - |E|^2) [1/s]; the paper's
+            law has none (inf). |E| is non-increasing for any g > 0 (``robust`` module).
     """
 
     geometry: GeofenceGeometry
@@ -100,6 +108,8 @@ class MobiusLaw:
     kappa: float
     direction: Direction = "ccw"
     barrier_floor: float = DEFAULT_BARRIER_FLOOR
+    barrier_radius: float | None = None
+    max_gain: float = math.inf
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed_mps) and self.speed_mps > 0.0):
@@ -112,6 +122,12 @@ class MobiusLaw:
             )
         if not (0.0 < self.barrier_floor < 1.0):
             raise ConfigError("controller.barrier_floor", self.barrier_floor, "must be in (0, 1)")
+        if self.barrier_radius is not None and not (0.0 < self.barrier_radius <= self.delta_T):
+            raise ConfigError(
+                "barrier_radius", self.barrier_radius, f"must be in (0, delta_T = {self.delta_T:.6g}]"
+            )
+        if not self.max_gain > 0.0:
+            raise ConfigError("max_gain", self.max_gain, "must be a number > 0 [1/s]")
         if self.geometry.enclosure is not Enclosure.FENCE_ENCLOSES_ORBIT:
             raise GeometryError(
                 "geometry.fence",
@@ -137,14 +153,28 @@ class MobiusLaw:
 
     @property
     def delta_T(self) -> float:
-        """Barrier radius delta_T (eq. ``delta_transformed``)."""
+        """delta_T of the geometry (eq. ``delta_transformed``): |E| < delta_T keeps the fence."""
         return self.geometry.delta_T
 
+    @property
+    def barrier_delta(self) -> float:
+        """The delta the barrier and the feasible set use: ``barrier_radius`` or delta_T."""
+        return self.delta_T if self.barrier_radius is None else self.barrier_radius
+
     def transformed_state(
-        self, x_m: float | np.ndarray, y_m: float | np.ndarray, heading_rad: float | np.ndarray
+        self,
+        x_m: float | np.ndarray,
+        y_m: float | np.ndarray,
+        heading_rad: float | np.ndarray,
+        speed_mps: float | None = None,
     ) -> TransformedState:
-        """rho, e^{i gamma}, E, |rho_dot| and chi_dot of world poses."""
+        """rho, e^{i gamma}, E, |rho_dot| and chi_dot of world poses.
+
+        ``speed_mps`` is the forward speed the rates are computed for (default the law's v);
+        |rho_dot| and chi_dot are linear in it, signed when the robot reverses.
+        """
         g = self.geometry
+        speed_std = self.speed_std if speed_mps is None else speed_mps / g.orbit.radius_m
         a = g.alpha
         z = g.frame.to_standard(x_m + 1j * y_m)
         theta_unit = _unit(g.frame.heading_to_standard(heading_rad))
@@ -153,28 +183,39 @@ class MobiusLaw:
         rho = a * (z + a) * d.conjugate() / d_abs2
         heading_unit = g.sign_delta * d.conjugate() * d.conjugate() * theta_unit / d_abs2
         error = rho + 1j * self.sigma * heading_unit
-        rho_speed = abs(a * (1.0 - a * a)) * self.speed_std / d_abs2
-        chi_dot = 2.0 * a * self.speed_std * (theta_unit * d.conjugate()).imag / d_abs2
+        rho_speed = abs(a * (1.0 - a * a)) * speed_std / d_abs2
+        chi_dot = 2.0 * a * speed_std * (theta_unit * d.conjugate()).imag / d_abs2
         return TransformedState(rho, heading_unit, error, rho_speed, chi_dot)
 
     def _transformed_turn_rate(
         self, rho, heading_unit, error, rho_speed
     ) -> tuple[float | np.ndarray, float | np.ndarray, bool | np.ndarray]:
-        """Omega of eq. ``control_law_transformed`` with the floored barrier denominator."""
-        delta2 = self.delta_T * self.delta_T
+        """Omega of eq. ``control_law_transformed``: floored denominator, capped gain."""
+        delta2 = self.barrier_delta * self.barrier_delta
         error_abs2 = error.real * error.real + error.imag * error.imag
         floor = self.barrier_floor * delta2
         gap = delta2 - error_abs2
         clamped = gap < floor
         inner = (rho.conjugate() * heading_unit).real
-        big_omega = (rho_speed + self.kappa * inner / _at_least(gap, floor)) / self.sigma
+        gain = self.kappa / _at_least(gap, floor)
+        if self.max_gain < math.inf:
+            gain = _at_most(gain, self.max_gain)
+        big_omega = (rho_speed + gain * inner) / self.sigma
         return big_omega, _sqrt(error_abs2), clamped
 
     def omega(
-        self, x_m: float | np.ndarray, y_m: float | np.ndarray, heading_rad: float | np.ndarray
+        self,
+        x_m: float | np.ndarray,
+        y_m: float | np.ndarray,
+        heading_rad: float | np.ndarray,
+        speed_mps: float | None = None,
     ) -> LawOutput:
-        """omega(r, theta) (eq. ``control_law_in_actual_plane_parameters_final``) [rad/s]."""
-        s = self.transformed_state(x_m, y_m, heading_rad)
+        """omega(r, theta) (eq. ``control_law_in_actual_plane_parameters_final``) [rad/s].
+
+        ``speed_mps``: the speed the robot really has (default the constant v of the paper).
+        With it E_dot = -g <E, e^{i gamma}> e^{i gamma} holds at any speed, also at rest.
+        """
+        s = self.transformed_state(x_m, y_m, heading_rad, speed_mps)
         big_omega, error_abs, clamped = self._transformed_turn_rate(
             s.rho, s.heading_unit, s.error, s.rho_speed
         )

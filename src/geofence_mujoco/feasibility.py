@@ -53,12 +53,17 @@ def initial_error(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) ->
 
 
 def is_feasible(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> bool:
-    """True if the pose satisfies |E| < delta_T (eq. ``initial_conditions``)."""
-    return initial_error(law, x_m, y_m, heading_rad) < law.delta_T
+    """True if the pose satisfies |E| < delta (eq. ``initial_conditions``; delta = law.barrier_delta)."""
+    return initial_error(law, x_m, y_m, heading_rad) < law.barrier_delta
 
 
-def heading_window(law: MobiusLaw, x_m: float, y_m: float) -> HeadingWindow:
-    """The set of world headings at (x, y) with |E| < delta_T, in closed form."""
+def heading_window(law: MobiusLaw, x_m: float, y_m: float, delta: float | None = None) -> HeadingWindow:
+    """The set of world headings at (x, y) with |E| < delta, in closed form.
+
+    ``delta`` defaults to the law's barrier (delta_T, or the robust layer's tightened
+    delta'); pass ``law.delta_T`` for the paper's feasible set.
+    """
+    delta = law.barrier_delta if delta is None else delta
     # E(theta) = rho + w e^{i theta}: read rho and w off the pose with theta = 0.
     s = law.transformed_state(x_m, y_m, 0.0)
     rho = complex(s.rho)
@@ -66,13 +71,13 @@ def heading_window(law: MobiusLaw, x_m: float, y_m: float) -> HeadingWindow:
     rho_abs, w_abs = abs(rho), abs(w)
     min_error_abs = abs(rho_abs - w_abs)
     if rho_abs == 0.0:
-        full = rho_abs**2 + w_abs**2 < law.delta_T**2
+        full = rho_abs**2 + w_abs**2 < delta**2
         intervals = ((-math.pi, math.pi),) if full else ()
         return HeadingWindow(intervals, 0.0, w_abs, 2.0 * math.pi if full else 0.0)
     # |E|^2 = |rho|^2 + |w|^2 + 2 Re(conj(rho) w e^{i theta}) = ... + 2|rho||w| cos(theta + c)
     c = cmath.phase(rho.conjugate() * w)
     best_heading_rad = wrap_angle(math.pi - c)
-    threshold = (law.delta_T**2 - rho_abs**2 - w_abs**2) / (2.0 * rho_abs * w_abs)
+    threshold = (delta**2 - rho_abs**2 - w_abs**2) / (2.0 * rho_abs * w_abs)
     if threshold <= -1.0:
         return HeadingWindow((), best_heading_rad, min_error_abs, 0.0)
     if threshold >= 1.0:

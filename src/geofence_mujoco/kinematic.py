@@ -39,14 +39,24 @@ class UnicyclePlant:
     def advance(self, duration_s: float) -> None:
         """Move along the exact arc of constant (v, omega) for ``duration_s``."""
         speed, omega = body_twist(self._command.v_left_mps, self._command.v_right_mps, self._separation_m)
-        turn = omega * duration_s
-        h0 = self._heading
-        if abs(turn) > SMALL_TURN_RAD:
-            radius = speed / omega
-            self._x += radius * (math.sin(h0 + turn) - math.sin(h0))
-            self._y -= radius * (math.cos(h0 + turn) - math.cos(h0))
-        else:
-            mid = h0 + 0.5 * turn
-            self._x += speed * duration_s * math.cos(mid)
-            self._y += speed * duration_s * math.sin(mid)
-        self._heading = h0 + turn
+        self._x, self._y, self._heading = arc(self._x, self._y, self._heading, speed, omega, duration_s)
+
+
+def arc(
+    x_m: float, y_m: float, heading_rad: float, speed_mps: float, omega_radps: float, duration_s: float
+) -> tuple[float, float, float]:
+    """The pose after ``duration_s`` of constant (v, omega): the exact arc of eq. ``dyn``."""
+    turn = omega_radps * duration_s
+    if abs(turn) > SMALL_TURN_RAD:
+        radius = speed_mps / omega_radps
+        return (
+            x_m + radius * (math.sin(heading_rad + turn) - math.sin(heading_rad)),
+            y_m - radius * (math.cos(heading_rad + turn) - math.cos(heading_rad)),
+            heading_rad + turn,
+        )
+    mid = heading_rad + 0.5 * turn
+    return (
+        x_m + speed_mps * duration_s * math.cos(mid),
+        y_m + speed_mps * duration_s * math.sin(mid),
+        heading_rad + turn,
+    )

@@ -8,34 +8,38 @@ from typing import Any
 from geofence_mujoco.bounds import thm6_bounds
 from geofence_mujoco.feasibility import heading_window
 from geofence_mujoco.scenario import Scenario
-from geofence_mujoco.simulation import make_law, start_pose
+from geofence_mujoco.simulation import ROBUST_PARTS, make_law, robust_setup, start_pose
 
 
-def barrier_time_constant(delta_T: float, kappa: float) -> float:
-    """2 delta_T^2 / kappa: the decay time of |E| near the orbit [s].
+def barrier_time_constant(delta: float, kappa: float, max_gain: float = math.inf) -> float:
+    """2 / min(kappa / delta^2, max_gain): the decay time of |E| near the orbit [s].
 
     From eq. ``error_transformed_plane_dot`` with eq. ``control_law_transformed``,
-    E_dot = -kappa <E, e^{i gamma}> / (delta_T^2 - |E|^2) e^{i gamma}: E shrinks along the
-    turning heading at rate kappa / delta_T^2, on average half of it over a turn.
+    E_dot = -g <E, e^{i gamma}> e^{i gamma} with g = kappa / (delta^2 - |E|^2): E shrinks along
+    the turning heading at rate g, on average half of it over a turn. It describes the
+    component of E along e^{i gamma} only; the robust layer's gain cap bounds g.
     """
-    return 2.0 * delta_T * delta_T / kappa
+    return 2.0 / min(kappa / (delta * delta), max_gain)
 
 
 KAPPA_NOTE = (
     "kappa acts in the transformed plane: the same kappa behaves differently for every "
-    "geometry; choose it from the barrier time constant, kappa = 2 delta_T^2 / tau"
+    "geometry; kappa: auto picks it from the plant's gain limit, or choose kappa = 2 delta^2 / tau"
 )
 
 
 def a_priori(scenario: Scenario) -> dict[str, Any]:
     """Roots, delta_T, |E(0)|, feasibility, heading window and the thm6 omega bound."""
-    law = make_law(scenario)
+    setup = robust_setup(scenario)
+    law = make_law(scenario, setup)
     g = law.geometry
     x, y, heading = start_pose(scenario)
     state = law.transformed_state(x, y, heading)
     error0 = float(abs(state.error))
-    feasible = error0 < law.delta_T
+    feasible = error0 < law.barrier_delta
     window = heading_window(law, x, y)
+    paper_window = heading_window(law, x, y, law.delta_T)
+    barrier_gain = setup.kappa / (law.barrier_delta * law.barrier_delta)
     robot = scenario.robot
     # Largest |omega| the wheels allow while keeping speed v: v + (d_w / 2)|omega| <= limit.
     omega_wheel_max = 2.0 * (robot.wheel_speed_limit - robot.speed) / robot.wheel_separation
@@ -59,10 +63,14 @@ def a_priori(scenario: Scenario) -> dict[str, Any]:
         "gamma0_deg": math.degrees(math.atan2(state.heading_unit.imag, state.heading_unit.real)),
         "E0": error0,
         "feasible": feasible,
+        "paper_feasible": error0 < law.delta_T,
         "heading_deg": scenario.robot.start.heading_deg,
         "heading_window_deg": window.intervals_deg(),
         "heading_window_width_deg": math.degrees(window.width_rad),
+        "paper_heading_window_deg": paper_window.intervals_deg(),
+        "paper_heading_window_width_deg": math.degrees(paper_window.width_rad),
         "best_heading_deg": math.degrees(window.best_heading_rad),
+        "robust": setup.to_dict(),
         "prealign": scenario.robot.prealign,
         "omega_bound": None,
         "omega_bound_tight": None,
@@ -71,8 +79,10 @@ def a_priori(scenario: Scenario) -> dict[str, Any]:
         "E_bound": None,
         "position_bound": None,
         "steady_state_omega_radps": robot.speed / scenario.geometry.orbit.radius,
-        "kappa": scenario.controller.kappa,
-        "barrier_time_constant_s": barrier_time_constant(law.delta_T, scenario.controller.kappa),
+        "kappa": setup.kappa,
+        "barrier_gain_per_s": barrier_gain,
+        "kappa_exceeds_plant": barrier_gain > setup.plant_gain_limit_per_s,
+        "barrier_time_constant_s": barrier_time_constant(law.barrier_delta, setup.kappa, law.max_gain),
         "kappa_note": KAPPA_NOTE,
     }
     if feasible:
@@ -99,7 +109,30 @@ def format_report(report: dict[str, Any]) -> str:
         f"images             |w| = {report['orbit_image_radius']:.6g} (orbit), "
         f"{report['fence_image_radius']:.6g} (fence)",
         f"delta_T            {report['delta_T']:.6g}",
-        f"|E(0)|             {report['E0']:.6g} -> {'feasible' if report['feasible'] else 'INFEASIBLE'}",
+    ]
+    robust = report["robust"]
+    if robust["enabled"]:
+        parts = [name for name in ROBUST_PARTS if robust[name]]
+        lines.append(f"robust layer       on: {', '.join(parts) or 'no part'}")
+        if robust["margin"] is not None:
+            m = robust["margin"]
+            lines.append(
+                f"sampled margin     delta' = {robust['delta_robust']:.6g} = delta_T - {m['total']:.3g} "
+                f"(noise {m['noise_position']:.3g} + {m['noise_heading']:.3g}, hold {m['hold_heading']:.3g}, "
+                f"latency {m['latency']:.3g}; |dE/dr| <= {m['lipschitz']:.3g} /m)"
+            )
+        lines.append(
+            f"gain cap           {robust['max_gain_per_s']:.3g} 1/s (plant follows "
+            f"{robust['plant_gain_limit_per_s']:.3g} 1/s)"
+        )
+        paper = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["paper_heading_window_deg"]) or "none"
+        lines.append(f"paper window       {paper} deg (|E| < delta_T)")
+    else:
+        lines.append("robust layer       off: the paper's law as printed")
+    delta_name = "delta'" if robust["margin"] is not None else "delta_T"
+    lines += [
+        f"|E(0)|             {report['E0']:.6g} -> {'feasible' if report['feasible'] else 'INFEASIBLE'}"
+        f" (< {delta_name})",
         f"heading window     {window} deg (width {report['heading_window_width_deg']:.2f}, "
         f"best {report['best_heading_deg']:.2f}, start {report['heading_deg']:g})",
     ]
@@ -112,9 +145,17 @@ def format_report(report: dict[str, Any]) -> str:
         )
     elif report["prealign"]:
         lines.append("pre-alignment      on: the robot will first turn in place to the best heading")
+    auto = " (auto)" if robust["kappa_auto"] else ""
     lines.append(
-        f"barrier time       2 delta_T^2 / kappa = {report['barrier_time_constant_s']:.3g} s "
-        "(decay time of |E| near the orbit)"
+        f"kappa              {report['kappa']:.4g}{auto}: barrier gain kappa / delta^2 = "
+        f"{report['barrier_gain_per_s']:.3g} 1/s, decay time of |E| near the orbit "
+        f"{report['barrier_time_constant_s']:.3g} s"
     )
+    if report["kappa_exceeds_plant"]:
+        lines.append(
+            f"WARNING            kappa asks for a heading gain of {report['barrier_gain_per_s']:.3g} 1/s; "
+            f"this plant follows {robust['plant_gain_limit_per_s']:.3g} 1/s"
+            + (" (the gain cap holds it there)" if robust["gain_cap"] else "; expect chatter or a breach")
+        )
     lines.append(f"note               {report['kappa_note']}")
     return "\n".join(lines)

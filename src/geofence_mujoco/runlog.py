@@ -116,6 +116,9 @@ def summarize(
         "max_E_over_delta_T": float(np.max(cols["E_abs"][law_rows]) / law.delta_T)
         if law_rows.any()
         else None,
+        "max_E_over_delta_robust": float(np.max(cols["E_abs"][law_rows]) / law.barrier_delta)
+        if law_rows.any()
+        else None,
         "max_E_meas_over_delta_T": float(np.nanmax(cols["E_meas_abs"]) / law.delta_T)
         if law_rows.any()
         else None,

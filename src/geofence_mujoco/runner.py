@@ -24,7 +24,7 @@ from geofence_mujoco.runlog import (
     write_json,
 )
 from geofence_mujoco.scenario import Scenario
-from geofence_mujoco.simulation import Plant, check_start, make_law, run_loop, start_pose
+from geofence_mujoco.simulation import Plant, check_start, make_law, robust_setup, run_loop, start_pose
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
 EXIT_OK = 0
@@ -91,7 +91,8 @@ def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool 
         ConfigError: invalid geometry for the controller.
         InfeasibleStartError: infeasible start without ``robot.prealign``.
     """
-    law = make_law(scenario)
+    setup = robust_setup(scenario)
+    law = make_law(scenario, setup)
     prealign = check_start(scenario, law)
     plant = make_plant(scenario)
     recorder = None
@@ -108,7 +109,10 @@ def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool 
         loop, status, message = err.partial, "simulation_error", str(err)
     cols = derive_columns(scenario, law, loop)
     warnings = list(getattr(plant, "warnings", []))
-    summary = summarize(scenario, law, loop, cols, extra={"status": status, "warnings": warnings})
+    robust = {**setup.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
+    summary = summarize(
+        scenario, law, loop, cols, extra={"robust": robust, "status": status, "warnings": warnings}
+    )
     if message:
         summary["error"] = message
     exit_code = EXIT_OK

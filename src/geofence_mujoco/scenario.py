@@ -24,6 +24,8 @@ import yaml
 from geofence_mujoco.errors import ConfigError
 
 SCHEMA_VERSION = 1
+AUTO = "auto"
+"""The value of a key whose number the tool derives (``controller.kappa``, ``max_gain``)."""
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 MAX_VIDEO_SIDE_PX = 3840
 MIN_VIDEO_SIDE_PX = 64
@@ -72,6 +74,20 @@ def _num(
         ):
             raise ConfigError(path, value, f"must be {what}")
         return x
+
+    return _spec(default, check)
+
+
+def _num_or_auto(default: Any = dataclasses.MISSING, *, gt: float, unit: str = "") -> Any:
+    number = _num(gt=gt, unit=unit).metadata["check"]
+
+    def check(value: Any, path: str) -> float | str:
+        if value == AUTO:
+            return AUTO
+        try:
+            return number(value, path)
+        except ConfigError as err:
+            raise ConfigError(path, value, f"{err.allowed} or 'auto'") from None
 
     return _spec(default, check)
 
@@ -218,10 +234,24 @@ class RobotSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobustSpec:
+    """The robust layer (module ``robust``); ``enabled: false`` runs the paper's law as printed."""
+
+    enabled: bool = _flag(True)
+    gain_cap: bool = _flag(True)
+    course_compensation: bool = _flag(True)
+    speed_feedback: bool = _flag(True)
+    speed_ramp: bool = _flag(True)
+    latency_compensation: bool = _flag(True)
+    sampled_margin: bool = _flag(True)
+    max_gain: float | str = _num_or_auto(AUTO, gt=0.0, unit="1/s")
+
+
+@dataclass(frozen=True, kw_only=True)
 class ControllerSpec:
     """The Möbius barrier law and its loop."""
 
-    kappa: float = _num(gt=0.0)
+    kappa: float | str = _num_or_auto(gt=0.0)
     root: str = _choice("small", ("small", "large"))
     rate_hz: float = _num(100.0, gt=0.0, le=10000.0, unit="Hz")
     law: str = _choice("mobius", ("mobius", "baseline"))
@@ -229,6 +259,7 @@ class ControllerSpec:
     fence_margin: float = _num(0.0, ge=0.0, unit="m")
     barrier_floor: float = _num(1e-3, gt=0.0, le=0.5)
     convergence_tol: float = _num(0.03, gt=0.0, unit="m")
+    robust: RobustSpec = field(default_factory=RobustSpec)
 
 
 @dataclass(frozen=True, kw_only=True)

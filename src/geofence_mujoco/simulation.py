@@ -13,22 +13,32 @@ The plant is the only thing that differs between the kinematic and physics backe
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from geofence_mujoco.baseline import BaselineLaw
 from geofence_mujoco.control import LawOutput, MobiusLaw
-from geofence_mujoco.errors import GeometryError, InfeasibleStartError, SimulationError
+from geofence_mujoco.errors import ConfigError, GeometryError, InfeasibleStartError, SimulationError
 from geofence_mujoco.feasibility import heading_window, wrap_angle
 from geofence_mujoco.geometry import Circle, GeofenceGeometry
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.plants import plant_facts
+from geofence_mujoco.robust import (
+    RAMP_ACCEL_SHARE,
+    MarginTerms,
+    RobustLaw,
+    auto_kappa,
+    hold_gain_limit,
+    sampled_margin,
+)
+from geofence_mujoco.scenario import AUTO, Scenario
 from geofence_mujoco.sensing import PoseSensor, SensorModel
-from geofence_mujoco.wheels import WheelCommand, saturate
+from geofence_mujoco.wheels import WheelCommand, body_twist, saturate
 
 PREALIGN_TOL_RAD = math.radians(1.0)
 """Pre-alignment ends when the measured heading is this close to the target [rad]."""
@@ -38,6 +48,19 @@ PREALIGN_WHEEL_SHARE = 0.5
 """Share of the wheel-speed limit used while turning in place [-]."""
 PREALIGN_TIMEOUT_S = 10.0
 """Longest allowed pre-alignment [s]."""
+
+ROBUST_PARTS = (
+    "gain_cap",
+    "course_compensation",
+    "speed_feedback",
+    "speed_ramp",
+    "latency_compensation",
+    "sampled_margin",
+)
+"""The parts of the robust layer (module ``robust``), as named in the scenario and the summary."""
+
+MIN_ROBUST_SHARE = 0.2
+"""The robust barrier delta' must keep at least this share of delta_T [-]."""
 
 PHASE_PREALIGN = 0
 PHASE_LAW = 1
@@ -85,8 +108,113 @@ class Plant(Protocol):
         """Integrate the plant forward; raise SimulationError if it diverges."""
 
 
-def make_law(scenario: Scenario) -> MobiusLaw:
-    """The controller of a scenario: its geometry with the fence shrunk by the margin."""
+class RobustSetup(NamedTuple):
+    """What the robust layer of a scenario does, resolved to numbers (``summary.robust``)."""
+
+    enabled: bool
+    parts: dict[str, bool]
+    """Each of :data:`ROBUST_PARTS`: on or off."""
+    kappa: float
+    kappa_auto: bool
+    max_gain_per_s: float
+    """The barrier gain cap in force [1/s] (inf when the cap is off)."""
+    plant_gain_limit_per_s: float
+    """The heading-loop gain the plant and the hold follow calmly [1/s]."""
+    delta_T: float  # noqa: N815
+    delta_robust: float
+    """The barrier delta' = delta_T - margin.total the law and the feasible set use."""
+    margin: MarginTerms | None
+
+    def to_dict(self) -> dict:
+        """Plain data for ``summary.json`` and ``check --json``."""
+        return {
+            "enabled": self.enabled,
+            **self.parts,
+            "kappa": self.kappa,
+            "kappa_auto": self.kappa_auto,
+            "max_gain_per_s": self.max_gain_per_s,
+            "plant_gain_limit_per_s": self.plant_gain_limit_per_s,
+            "delta_T": self.delta_T,
+            "delta_robust": self.delta_robust,
+            "margin": self.margin._asdict() if self.margin is not None else None,
+        }
+
+
+def robust_setup(scenario: Scenario) -> RobustSetup:
+    """Resolve ``controller.robust`` and ``controller.kappa`` of a scenario to numbers.
+
+    Raises:
+        ConfigError: the margin leaves no barrier (noise too large for this fence).
+    """
+    ctrl, robot = scenario.controller, scenario.robot
+    spec = ctrl.robust
+    law = _geometry_law(scenario, kappa=1.0)
+    facts = plant_facts(scenario.backend, robot.wheel_separation)
+    hold_s = scenario.control_period_s
+    plant_limit = min(facts.max_heading_gain_per_s, hold_gain_limit(hold_s, scenario.sensors.latency_steps))
+    max_gain = plant_limit if spec.max_gain == AUTO else float(spec.max_gain)
+    enabled = spec.enabled and ctrl.law == "mobius"
+    parts = {name: enabled and getattr(spec, name) for name in ROBUST_PARTS}
+    margin = None
+    delta = law.delta_T
+    if parts["sampled_margin"]:
+        turn_max = 2.0 * max(robot.wheel_speed_limit - robot.speed, 0.0) / robot.wheel_separation
+        turn_accel = min(facts.turn_accel_max_radps2, plant_limit * turn_max)
+        if not math.isfinite(turn_accel):
+            turn_accel = plant_limit * 2.0 * robot.speed / scenario.geometry.orbit.radius
+        margin = sampled_margin(
+            law,
+            position_noise_std_m=scenario.sensors.position_noise_std,
+            heading_noise_std_rad=math.radians(scenario.sensors.heading_noise_std_deg),
+            hold_s=hold_s,
+            lag_s=facts.lag_s,
+            turn_accel_max_radps2=turn_accel,
+            latency_s=scenario.sensors.latency_steps * hold_s,
+            latency_compensated=parts["latency_compensation"],
+            turn_rate_max_radps=turn_max,
+            max_gain_per_s=max_gain if parts["gain_cap"] else math.inf,
+        )
+        delta = law.delta_T - margin.total
+        if delta <= MIN_ROBUST_SHARE * law.delta_T:
+            raise ConfigError(
+                "sensors",
+                {"position_noise_std": scenario.sensors.position_noise_std,
+                 "heading_noise_std_deg": scenario.sensors.heading_noise_std_deg},
+                f"leave a barrier of {delta:.3g} < {MIN_ROBUST_SHARE:g} delta_T = "
+                f"{MIN_ROBUST_SHARE * law.delta_T:.3g} after the sampled-data margin "
+                f"({margin.total:.3g}); lower the noise or set controller.robust.sampled_margin: false",
+            )  # fmt: skip
+    kappa_auto = ctrl.kappa == AUTO
+    # Without auto, the barrier gain at the orbit, kappa / delta^2, is the same with or without
+    # the margin: the margin moves where the barrier blows up, not how stiff the loop is (or how
+    # much noise it passes) near the orbit.
+    kappa = auto_kappa(max_gain, delta) if kappa_auto else float(ctrl.kappa) * (delta / law.delta_T) ** 2
+    return RobustSetup(
+        enabled,
+        parts,
+        kappa,
+        kappa_auto,
+        max_gain if parts["gain_cap"] else math.inf,
+        plant_limit,
+        law.delta_T,
+        delta,
+        margin,
+    )
+
+
+def make_law(scenario: Scenario, setup: RobustSetup | None = None) -> MobiusLaw:
+    """The Möbius law of a scenario: its geometry with the fence shrunk by ``fence_margin``,
+    and, with the robust layer, the tightened barrier delta' and the gain cap."""
+    setup = setup or robust_setup(scenario)
+    return dataclasses.replace(
+        _geometry_law(scenario, setup.kappa),
+        barrier_radius=setup.delta_robust if setup.parts["sampled_margin"] else None,
+        max_gain=setup.max_gain_per_s,
+    )
+
+
+def _geometry_law(scenario: Scenario, kappa: float) -> MobiusLaw:
+    """The paper's law for the scenario's geometry, speed and direction."""
     geo = scenario.geometry
     margin = scenario.controller.fence_margin
     orbit = Circle(geo.orbit.center, geo.orbit.radius)
@@ -105,7 +233,7 @@ def make_law(scenario: Scenario) -> MobiusLaw:
     return MobiusLaw(
         geometry=geometry,
         speed_mps=scenario.robot.speed,
-        kappa=scenario.controller.kappa,
+        kappa=kappa,
         direction=geo.orbit.direction,
         barrier_floor=scenario.controller.barrier_floor,
     )
@@ -115,10 +243,23 @@ def make_controller(scenario: Scenario, law: MobiusLaw) -> TurnRateLaw:
     """The law that drives the robot: the Möbius ``law`` itself, or the barrier-free baseline.
 
     The Möbius law is built for every scenario (``law``): it defines delta_T and |E|, which
-    are logged and judged for the baseline too.
+    are logged and judged for the baseline too. With the robust layer on, the Möbius law runs
+    behind :class:`~geofence_mujoco.robust.RobustLaw` (course and latency compensation).
     """
     if scenario.controller.law == "mobius":
-        return law
+        spec = scenario.controller.robust
+        if not spec.enabled:
+            return law
+        facts = plant_facts(scenario.backend, scenario.robot.wheel_separation)
+        return RobustLaw(
+            law,
+            scenario.control_period_s,
+            scenario.sensors.latency_steps,
+            course_compensation=spec.course_compensation,
+            latency_compensation=spec.latency_compensation,
+            speed_feedback=spec.speed_feedback,
+            ramp_accel_mps2=RAMP_ACCEL_SHARE * facts.accel_max_mps2 if spec.speed_ramp else math.inf,
+        )
     geo = scenario.geometry
     return BaselineLaw(
         orbit=Circle(geo.orbit.center, geo.orbit.radius),
@@ -161,18 +302,22 @@ def check_start(scenario: Scenario, law: MobiusLaw) -> bool:
     if not window.intervals_rad:
         raise InfeasibleStartError(
             f"robot.start ({x:g}, {y:g}) has no feasible heading: the smallest |E| there is "
-            f"{window.min_error_abs:.4g} >= delta_T = {law.delta_T:.4g}; move the start "
-            "towards the orbit"
+            f"{window.min_error_abs:.4g} >= {_delta_name(law)} = {law.barrier_delta:.4g}; move the "
+            "start towards the orbit"
         )
     if scenario.robot.prealign:
         return True
     intervals = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in window.intervals_deg())
     raise InfeasibleStartError(
         f"robot.start.heading_deg = {scenario.robot.start.heading_deg:g} is infeasible "
-        f"(|E(0)| >= delta_T = {law.delta_T:.4g}); feasible headings at this position: "
+        f"(|E(0)| >= {_delta_name(law)} = {law.barrier_delta:.4g}); feasible headings at this position: "
         f"{intervals} deg (best {math.degrees(window.best_heading_rad):.2f}); pick one or set "
         "robot.prealign: true"
     )
+
+
+def _delta_name(law: MobiusLaw) -> str:
+    return "delta_T" if law.barrier_radius is None else "the robust barrier delta'"
 
 
 @dataclass
@@ -182,6 +327,8 @@ class LoopResult:
     columns: dict[str, np.ndarray]
     prealign_time_s: float
     wall_time_s: float
+    course_tau_slip_s: float | None = None
+    """The robust layer's final slip estimate (None without course compensation) [s]."""
 
 
 def run_loop(
@@ -218,12 +365,17 @@ def run_loop(
     wall_start = time.perf_counter()
     k = 0
 
+    applied = controller.applied if isinstance(controller, RobustLaw) else None
+    robust = isinstance(controller, RobustLaw)
+    course = controller.course if robust and controller.course_compensation else None
+
     def partial() -> LoopResult:
         table = np.array(rows[:k], dtype=float).reshape(-1, len(LOG_COLUMNS))
         return LoopResult(
             {name: table[:, i].copy() for i, name in enumerate(LOG_COLUMNS)},
             prealign_steps * dt,
             time.perf_counter() - wall_start,
+            course.tau_slip_s if course is not None else None,
         )
 
     for k in range(n):
@@ -248,15 +400,19 @@ def run_loop(
                 omega = max(-prealign_turn_max, min(prealign_turn_max, PREALIGN_GAIN_PER_S * err))
                 command = saturate(0.0, omega, robot.wheel_separation, robot.wheel_speed_limit, "clip")
         if phase == PHASE_LAW:
+            if robust and controller.speed_feedback:
+                controller.wheel_speeds(0.5 * sum(plant.wheel_speeds()))
             out = controller.omega(xm, ym, hm)
             omega, clamped = float(out.omega_radps), bool(out.clamped)
             command = saturate(
-                robot.speed,
+                controller.speed_command() if robust else robot.speed,
                 omega,
                 robot.wheel_separation,
                 robot.wheel_speed_limit,
                 robot.saturation,
             )
+            if applied is not None:
+                applied(*body_twist(command.v_left_mps, command.v_right_mps, robot.wheel_separation))
         plant.apply(command)
         wl, wr = plant.wheel_speeds()
         rows.append((

@@ -172,7 +172,7 @@ def _plan_run(
                 fence.center,
                 fence.radius,
                 (start.x, start.y, start.heading_deg),
-                lambda x, y: heading_window(law, x, y),
+                lambda x, y: heading_window(law, x, y, law.delta_T),
             )
         except ConfigError as err:
             raise _run_error(index, labels, drawn, err) from None
