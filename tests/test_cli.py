@@ -208,8 +208,9 @@ def test_failed_run_keeps_the_previous_folder(write_scenario, tmp_path, capsys, 
         raise RuntimeError("disk full")
 
     monkeypatch.setattr("geofence_mujoco.runner.plot_run", broken)
-    with pytest.raises(RuntimeError):
-        main(["run", str(path), "--out", str(out), "--no-video", "--set", "duration=2.0"])
+    code, _, err = run_cli(["run", path, "--out", out, "--no-video", "--set", "duration=2.0"], capsys)
+    assert code == 3 and "unexpected RuntimeError: disk full" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
     assert (out / "summary.json").read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenario.yaml"]
 

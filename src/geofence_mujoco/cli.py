@@ -1,31 +1,46 @@
-"""``geofence-mujoco``: check a scenario's a-priori figures, or run it.
+"""``geofence-mujoco``: check a scenario's a-priori figures, run it, compare it, sweep it.
 
-Exit codes: 0 success; 1 the run or check completed but the fence was breached or the
-start is infeasible; 2 invalid input (one message naming the field, nothing written);
-3 the simulation diverged or MuJoCo warned (the run folder records it).
+Exit codes (one table for every command, :mod:`geofence_mujoco.errors`): 0 success; 1 the
+run or check completed but the fence was breached or the start is infeasible; 2 invalid
+input, including an output path that must not or cannot be written (one line naming the
+field, nothing written); 3 the simulation diverged, MuJoCo warned, rendering failed or an
+unexpected error; 130 interrupted. Every message is one line; ``--debug`` adds the traceback.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 from pathlib import Path
 
-from geofence_mujoco.errors import ConfigError, InfeasibleStartError, RenderError, SimulationError
-from geofence_mujoco.report import a_priori, format_report
-from geofence_mujoco.runner import (
+from geofence_mujoco.errors import (
     EXIT_BREACH_OR_INFEASIBLE,
-    EXIT_INVALID_INPUT,
     EXIT_OK,
-    EXIT_SIMULATION_ERROR,
-    run_scenario,
+    ConfigError,
+    InfeasibleStartError,
+    UsageError,
+    one_line,
+    report_failure,
+    sigterm_interrupts,
 )
+from geofence_mujoco.output import check_out_dir
+from geofence_mujoco.resources import ANNOUNCE_TIME_S, check_run_budget
+from geofence_mujoco.runlog import dumps_json
 from geofence_mujoco.scenario import load_scenario
+
+COMMANDS = ("check", "run", "compare", "sweep")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one-line :class:`UsageError` (exit 2), not usage dumps."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="geofence-mujoco",
         description="Möbius geofence controller on a unicycle / MuJoCo Khepera IV.",
     )
@@ -40,13 +55,10 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a scenario value, e.g. --set robot.speed=0.3 (repeatable)",
     )
+    common.add_argument("--debug", action="store_true", help="print the traceback of an error")
     check = sub.add_parser("check", parents=[common], help="validate and print a-priori figures")
     check.add_argument("--json", action="store_true", help="print one JSON object")
     run = sub.add_parser("run", parents=[common], help="simulate and write summary, log, plots")
-    run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<name>/)")
-    run.add_argument("--no-video", action="store_true", help="skip the MP4")
-    run.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
-    run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
     compare = sub.add_parser(
         "compare", parents=[common], help="run two variants from the same start, side-by-side video"
     )
@@ -57,79 +69,101 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="what the second variant changes (repeatable; default controller.law=baseline)",
     )
-    compare.add_argument("--out", type=Path, default=None, help="folder (default runs/<name>-compare/)")
-    compare.add_argument("--no-video", action="store_true", help="skip the side-by-side MP4")
-    compare.add_argument("--video", type=Path, default=None, help="write the MP4 here instead")
-    compare.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    for command, default in ((run, "runs/<name>/"), (compare, "runs/<name>-compare/")):
+        command.add_argument(
+            "--out",
+            default=None,
+            help=f"folder to create, or a previous one of this tool to replace (default {default})",
+        )
+        command.add_argument("--no-video", action="store_true", help="skip the MP4")
+        command.add_argument("--video", type=Path, default=None, help="write the MP4 here (any folder)")
+        command.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
     sub.add_parser(
         "sweep",
         add_help=False,
         help="Monte Carlo sweep over starts, noise, speeds, laws (see 'sweep --help')",
     )
-    run.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
-    argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["sweep"]:
-        from geofence_mujoco.sweep.command import main as sweep_main
-
-        return sweep_main(argv[1:])
-    args = _parser().parse_args(argv)
+    """Entry point of the console script; returns the exit code (never raises)."""
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    debug = "--debug" in argv
+    source = None
     try:
-        scenario = load_scenario(args.scenario, args.overrides)
-        if args.command == "check":
-            return _check(scenario, args.json)
-        if args.command == "compare":
-            return _compare(args, scenario)
-        if args.video is not None and args.video.suffix != ".mp4":
-            raise ConfigError("--video", str(args.video), "must be a file path ending in .mp4")
-        if args.workers is not None and args.workers < 1:
-            raise ConfigError("--workers", args.workers, "must be an integer >= 1")
-        out_dir = args.out if args.out is not None else Path("runs") / scenario.name
-        outcome = run_scenario(
-            scenario,
-            out_dir,
-            video=not args.no_video,
-            video_path=args.video,
-            workers=args.workers,
-            progress=False if args.no_progress else None,
-        )
-    except ConfigError as err:
-        print(f"error: {args.scenario}: {err}", file=sys.stderr)
-        return EXIT_INVALID_INPUT
-    except InfeasibleStartError as err:
-        print(f"infeasible start: {err}", file=sys.stderr)
-        return EXIT_BREACH_OR_INFEASIBLE
-    except SimulationError as err:
-        print(f"simulation error: {err}", file=sys.stderr)
-        return EXIT_SIMULATION_ERROR
-    except RenderError as err:
-        print(f"video error: {str(err).splitlines()[0]} (the run folder was not written)", file=sys.stderr)
-        return EXIT_SIMULATION_ERROR
+        with sigterm_interrupts():
+            if argv[:1] == ["sweep"]:
+                from geofence_mujoco.sweep.command import main as sweep_main
+
+                return sweep_main(argv[1:])
+            args = _parser().parse_args(argv)
+            source = str(args.scenario)
+            return _dispatch(args)
+    except SystemExit as exit_:  # --help
+        return exit_.code if isinstance(exit_.code, int) else EXIT_OK
+    except BrokenPipeError:  # the reader of stdout went away (``| head``): nothing left to say
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
+    except BaseException as err:
+        return report_failure(err, source=source, debug=debug)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    if getattr(args, "video", None) is not None and args.no_video:
+        raise UsageError(f"geofence-mujoco {args.command}: --video and --no-video contradict each other")
+    scenario = load_scenario(args.scenario, args.overrides)
+    if args.command == "check":
+        return _check(scenario, args.json)
+    if args.command == "compare":
+        return _compare(args, scenario)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be an integer >= 1")
+    _announce(scenario, video=not args.no_video)
+    out_dir = check_out_dir(args.out if args.out is not None else Path("runs") / scenario.name)
+    from geofence_mujoco.runner import run_scenario
+
+    outcome = run_scenario(
+        scenario,
+        out_dir,
+        video=not args.no_video,
+        video_path=args.video,
+        workers=args.workers,
+        progress=False if args.no_progress else None,
+    )
     s = outcome.summary
     verdict = "stayed inside the fence" if s["contained"] else "LEFT THE FENCE"
     print(
         f"{s['scenario']}: {verdict}; min fence margin {s['min_fence_margin_m']:.4f} m, "
         f"final orbit error {s['final_orbit_error_m']:.4f} m, max |E|/delta_T "
-        f"{s['max_E_over_delta_T']:.3f}, saturated {100 * s['saturated_fraction']:.1f} % "
+        f"{_fmt(s['max_E_over_delta_T'], '.3f')}, saturated {100 * s['saturated_fraction']:.1f} % "
         f"-> {outcome.out_dir}"
     )
     if s["status"] != "ok":
-        print(f"simulation error: {s.get('error')}", file=sys.stderr)
+        print(one_line(f"simulation error: {s.get('error')}"), file=sys.stderr)
     return outcome.exit_code
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def _announce(scenario, *, video: bool) -> None:
+    """Refuse a run past the resource limits; announce a long one on stderr."""
+    estimate = check_run_budget(scenario, video=video)
+    if estimate.time_s > ANNOUNCE_TIME_S:
+        print(f"note: {scenario.name} will need {estimate.describe()}", file=sys.stderr)
 
 
 def _compare(args, first) -> int:
     from geofence_mujoco.compare import DEFAULT_AGAINST, run_comparison
 
-    if args.video is not None and args.video.suffix != ".mp4":
-        raise ConfigError("--video", str(args.video), "must be a file path ending in .mp4")
     against = list(args.against or DEFAULT_AGAINST)
     second = load_scenario(args.scenario, [*args.overrides, *against])
-    out_dir = args.out if args.out is not None else Path("runs") / f"{first.name}-compare"
+    for scenario in (first, second):
+        _announce(scenario, video=not args.no_video)
+    out_dir = check_out_dir(args.out if args.out is not None else Path("runs") / f"{first.name}-compare")
     report = run_comparison(
         first,
         second,
@@ -150,8 +184,15 @@ def _compare(args, first) -> int:
 
 
 def _check(scenario, as_json: bool) -> int:
-    report = a_priori(scenario)
-    print(json.dumps(report, indent=2) if as_json else format_report(report))
+    from geofence_mujoco.report import a_priori, format_report
+
+    try:
+        report = a_priori(scenario)
+    except InfeasibleStartError as err:
+        if as_json:
+            print(dumps_json({"scenario": scenario.name, "feasible": False, "infeasible_reason": str(err)}))
+        raise
+    print(dumps_json(report) if as_json else format_report(report))
     return EXIT_OK if report["feasible"] or report["prealign"] else EXIT_BREACH_OR_INFEASIBLE
 
 

@@ -13,7 +13,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from geofence_mujoco.runlog import atomic_directory, write_json
+from geofence_mujoco.output import (
+    atomic_directory,
+    check_out_dir,
+    check_video_path,
+    place_file,
+    video_destination,
+)
+from geofence_mujoco.runlog import write_json
 from geofence_mujoco.runner import Simulation, simulate, write_run_folder
 from geofence_mujoco.scenario import Scenario
 
@@ -41,11 +48,19 @@ def run_comparison(
 ) -> dict[str, Any]:
     """Simulate both scenarios, write both run folders, ``compare.json`` and the video.
 
+    ``out_dir`` is checked before anything is simulated and written atomically (see
+    :mod:`geofence_mujoco.output`); ``video_path`` (``--video``) may point anywhere, the
+    scenario's ``video.path`` is relative to ``out_dir``.
+
     Returns:
         The ``compare.json`` mapping: per variant label, the :data:`COMPARED_KEYS`.
     """
     show = sys.stderr.isatty() if progress is None else progress
     want_video = video and first.video.enabled
+    out_dir = check_out_dir(out_dir)
+    if video_path is not None:
+        video_path = check_video_path(video_path)
+    rel_video, external_video = video_destination(video_path, first.video.path, out_dir, "compare.mp4")
     sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
     labels = [variant_label(s.scenario) for s in sims]
     if labels[0] == labels[1]:
@@ -61,13 +76,13 @@ def run_comparison(
             (staging / label).mkdir()
             write_run_folder(sim, staging / label)
         if want_video:
-            target = video_path or (Path(first.video.path) if first.video.path else out_dir / "compare.mp4")
-            report["video"] = render_side_by_side(sims, staging / "compare.mp4", progress=show)
-            report["video"]["path"] = str(target)
+            staged = staging / rel_video
+            staged.parent.mkdir(parents=True, exist_ok=True)
+            report["video"] = render_side_by_side(sims, staged, progress=show)
+            report["video"]["path"] = str(external_video or out_dir / rel_video)
         write_json(staging / "compare.json", report)
-    if want_video and target != out_dir / "compare.mp4":
-        target.parent.mkdir(parents=True, exist_ok=True)
-        (out_dir / "compare.mp4").replace(target)
+        if want_video and external_video is not None:
+            place_file(staged, external_video)
     return report
 
 

@@ -1,6 +1,56 @@
-"""Exception hierarchy: every message names the offending parameter and what is allowed."""
+"""Exception hierarchy and the one exit-code table of every command.
+
+Every message names the offending parameter and what is allowed, on one line, with the
+offending value shortened (:func:`shorten`) so that a hostile input cannot flood the
+terminal.
+"""
 
 from __future__ import annotations
+
+import reprlib
+import signal
+import sys
+import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TextIO
+
+EXIT_OK = 0
+"""The command completed and every run stayed inside the fence."""
+EXIT_BREACH_OR_INFEASIBLE = 1
+"""The run, check or sweep completed, but the fence was breached or the start is infeasible."""
+EXIT_INVALID_INPUT = 2
+"""Invalid input, including an output path that cannot or must not be written; nothing written."""
+EXIT_SIMULATION_ERROR = 3
+"""The simulation diverged, MuJoCo warned, rendering failed, or an unexpected error."""
+EXIT_INTERRUPTED = 130
+"""Ctrl-C or SIGTERM (128 + SIGINT, the shell convention)."""
+
+MAX_VALUE_CHARS = 100
+"""Longest rendering of an offending value inside a message [characters]."""
+MAX_MESSAGE_CHARS = 400
+"""Longest message line a command prints [characters]."""
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxdict = _REPR.maxlist = _REPR.maxtuple = _REPR.maxset = 6
+_REPR.maxstring = _REPR.maxother = MAX_VALUE_CHARS
+_REPR.maxlong = 40
+
+
+def shorten(value: object, limit: int = MAX_VALUE_CHARS) -> str:
+    """``repr(value)`` bounded in size and work (nested and long values are elided)."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a repr that fails must not hide the message it belongs to
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def one_line(text: str, limit: int = MAX_MESSAGE_CHARS) -> str:
+    """``text`` on one line (whitespace runs collapsed), cut to ``limit`` characters."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
 class GeofenceError(Exception):
@@ -20,15 +70,23 @@ class ConfigError(GeofenceError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{field} = {value!r}: {allowed}")
+        super().__init__(f"{one_line(field, MAX_VALUE_CHARS)} = {shorten(value)}: {allowed}")
 
     def prefixed(self, prefix: str) -> ConfigError:
         """Return the same error with ``prefix.`` put before the field name."""
-        return ConfigError(f"{prefix}.{self.field}" if prefix else self.field, self.value, self.allowed)
+        return type(self)(f"{prefix}.{self.field}" if prefix else self.field, self.value, self.allowed)
 
 
 class GeometryError(ConfigError):
     """The orbit and fence circles are not a pair the controller can handle."""
+
+
+class OutputError(ConfigError):
+    """An output path must not or cannot be written (exit 2, like any invalid input)."""
+
+
+class UsageError(GeofenceError):
+    """The command line itself is wrong (unknown option, conflicting flags): exit 2."""
 
 
 class InfeasibleStartError(GeofenceError):
@@ -50,3 +108,68 @@ class SimulationError(GeofenceError):
 
 class RenderError(GeofenceError, RuntimeError):
     """Rendering or encoding the video failed (a render worker's traceback is in the message)."""
+
+
+def exit_code_for(err: BaseException) -> int:
+    """The exit code of a command that stopped with ``err`` (see the EXIT_* constants)."""
+    if isinstance(err, KeyboardInterrupt):
+        return EXIT_INTERRUPTED
+    if isinstance(err, ConfigError | UsageError):
+        return EXIT_INVALID_INPUT
+    if isinstance(err, InfeasibleStartError):
+        return EXIT_BREACH_OR_INFEASIBLE
+    return EXIT_SIMULATION_ERROR
+
+
+def report_failure(
+    err: BaseException, *, source: str | None = None, debug: bool = False, stream: TextIO | None = None
+) -> int:
+    """Print the one-line message of ``err`` (the traceback first if ``debug``); return its exit code.
+
+    Args:
+        err: what stopped the command.
+        source: the input file, named in messages about invalid input.
+        debug: print the traceback too (``--debug``, for bug reports).
+        stream: where to print (default stderr).
+    """
+    stream = sys.stderr if stream is None else stream
+    if isinstance(err, KeyboardInterrupt):
+        text = f"interrupted ({err})" if str(err) else "interrupted"
+    elif isinstance(err, ConfigError):
+        text = f"error: {source}: {err}" if source else f"error: {err}"
+    elif isinstance(err, UsageError):
+        text = f"error: {err}"
+    elif isinstance(err, InfeasibleStartError):
+        text = f"infeasible start: {err}"
+    elif isinstance(err, SimulationError):
+        text = f"simulation error: {err}"
+    elif isinstance(err, RenderError):
+        text = f"video error: {str(err).strip().splitlines()[0] if str(err).strip() else err!r}"
+        text += " (the run folder was not written)"
+    else:
+        text = (
+            f"error: unexpected {type(err).__name__}: {err} (this is a bug; rerun with --debug "
+            "for the traceback and report it)"
+        )
+    if debug:
+        traceback.print_exception(err, file=stream)
+    print(one_line(text), file=stream)
+    return exit_code_for(err)
+
+
+def _raise_interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt("SIGTERM")
+
+
+@contextmanager
+def sigterm_interrupts() -> Iterator[None]:
+    """Turn SIGTERM into KeyboardInterrupt inside the block (on the main thread only)."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -17,6 +17,14 @@ import math
 from typing import NamedTuple
 
 from geofence_mujoco.control import MobiusLaw
+from geofence_mujoco.errors import InfeasibleStartError
+
+POLE_DISTANCE_ORBIT_RADII = 1e-3
+"""Starts closer than this to the map's pole z~ = -1/alpha (standard frame) are refused [orbit
+radii]. There |rho| = |alpha - 1/alpha + d| / d exceeds 1000 |alpha - 1/alpha| (d the
+distance), far beyond any feasible |E| < delta_T, and at the pole itself the map is
+undefined: evaluated there, |E(0)| came out as 0.002 ("feasible") and the run commanded
+omega = 1.5e12 rad/s."""
 
 
 class HeadingWindow(NamedTuple):
@@ -47,8 +55,30 @@ def wrap_angle(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def pole_distance(law: MobiusLaw, x_m: float, y_m: float) -> float:
+    """Distance of a world position from the map's pole z~ = -1/alpha [orbit radii]."""
+    g = law.geometry
+    return float(abs(g.frame.to_standard(complex(x_m, y_m)) + 1.0 / g.alpha))
+
+
+def near_pole_reason(law: MobiusLaw, x_m: float, y_m: float) -> str | None:
+    """Why a start at (x, y) is refused for being at the map's pole, or None if it is not."""
+    d = pole_distance(law, x_m, y_m)
+    if d >= POLE_DISTANCE_ORBIT_RADII:
+        return None
+    pole = law.geometry.frame.from_standard(-1.0 / law.geometry.alpha)
+    return (
+        f"robot.start ({x_m:g}, {y_m:g}) lies {d * law.geometry.orbit.radius_m:.3g} m from the pole "
+        f"({pole.real:.6g}, {pole.imag:.6g}) of the Möbius map of the {law.geometry.root} root, where "
+        "the transformed plane is singular (|E| unbounded); no heading is feasible there: move the "
+        f"start at least {POLE_DISTANCE_ORBIT_RADII:g} orbit radii away"
+    )
+
+
 def initial_error(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> float:
-    """|E| of a world pose (left side of eq. ``initial_condition_inequality``)."""
+    """|E| of a world pose (left side of eq. ``initial_condition_inequality``); inf at the pole."""
+    if near_pole_reason(law, x_m, y_m) is not None:
+        return math.inf
     return float(abs(law.transformed_state(x_m, y_m, heading_rad).error))
 
 
@@ -58,7 +88,15 @@ def is_feasible(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> b
 
 
 def heading_window(law: MobiusLaw, x_m: float, y_m: float) -> HeadingWindow:
-    """The set of world headings at (x, y) with |E| < delta_T, in closed form."""
+    """The set of world headings at (x, y) with |E| < delta_T, in closed form.
+
+    Raises:
+        InfeasibleStartError: (x, y) is within :data:`POLE_DISTANCE_ORBIT_RADII` of the
+            map's pole (the message says so).
+    """
+    reason = near_pole_reason(law, x_m, y_m)
+    if reason is not None:
+        raise InfeasibleStartError(reason)
     # E(theta) = rho + w e^{i theta}: read rho and w off the pose with theta = 0.
     s = law.transformed_state(x_m, y_m, 0.0)
     rho = complex(s.rho)

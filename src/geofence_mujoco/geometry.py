@@ -35,6 +35,17 @@ quadratic ``mobius_roots`` degenerates (alpha_s -> 0) and the map collapses to a
 TOUCH_TOL = 1e-9
 """Relative tolerance under which two circles count as touching [-]."""
 
+MIN_GAP_ORBIT_RADII = 1e-3
+"""Smallest gap between fence and orbit (R_f - r_d - |c_f - c_d| in Case I) in orbit radii
+[-]. Below it delta_T is so thin that the barrier gain kappa / delta_T^2 explodes: on Example 1
+a gap of 1e-4 drove |E| to 244 delta_T and omega to 3e5 rad/s at 100 Hz; 1e-3 ran cleanly."""
+
+MIN_GAP_OVER_EXTENT = 1e-9
+"""Smallest gap relative to the largest coordinate magnitude of the circles [-]. Doubles
+resolve 2.2e-16 of a coordinate, so the gap is then resolved to better than 1 part in 4e6;
+a 1e15 m offset of Example 1 (gap 0.08 m) resolves it to 0.2 m and turns containment into
+a breach."""
+
 Root = Literal["small", "large"]
 ROOTS: tuple[Root, ...] = ("small", "large")
 
@@ -188,6 +199,38 @@ def classify(lam: float, mu: float) -> Enclosure:
     )
 
 
+def check_resolution(orbit: Circle, fence: Circle, enclosure: Enclosure) -> None:
+    """Refuse a gap too thin for the controller or for double precision.
+
+    Raises:
+        GeometryError: gap below :data:`MIN_GAP_ORBIT_RADII` orbit radii, or below
+            :data:`MIN_GAP_OVER_EXTENT` of the coordinates' magnitude.
+    """
+    offset_m = abs(fence.center - orbit.center)
+    if enclosure is Enclosure.FENCE_ENCLOSES_ORBIT:
+        gap_m = fence.radius_m - orbit.radius_m - offset_m
+    else:
+        gap_m = orbit.radius_m - fence.radius_m - offset_m
+    if gap_m < MIN_GAP_ORBIT_RADII * orbit.radius_m:
+        raise GeometryError(
+            "geometry.fence.radius",
+            fence.radius_m,
+            f"leaves a gap of {gap_m:.3g} m between fence and orbit, below {MIN_GAP_ORBIT_RADII:g} "
+            f"orbit radii ({MIN_GAP_ORBIT_RADII * orbit.radius_m:.3g} m): the barrier would be too thin "
+            "to control; widen the gap",
+        )
+    extent_m = max(abs(c) for c in (*orbit.center_xy_m, *fence.center_xy_m)) + max(
+        orbit.radius_m, fence.radius_m
+    )
+    if gap_m < MIN_GAP_OVER_EXTENT * extent_m:
+        raise GeometryError(
+            "geometry",
+            {"gap_m": gap_m, "coordinates_up_to_m": extent_m},
+            f"coordinates are too large for double precision at this gap (gap must be at least "
+            f"{MIN_GAP_OVER_EXTENT:g} of the coordinates' magnitude); move the circles nearer the origin",
+        )
+
+
 @dataclass(frozen=True)
 class MobiusMap:
     """w = (z + alpha) / (z + 1/alpha) = alpha (z + alpha) / (1 + alpha z), in standard units."""
@@ -231,8 +274,9 @@ class GeofenceGeometry:
     def __post_init__(self) -> None:
         if self.root not in ROOTS:
             raise ConfigError("controller.root", self.root, f"must be one of {list(ROOTS)}")
-        classify(self.lam, self.mu)
+        enclosure = classify(self.lam, self.mu)
         mobius_roots(self.lam, self.mu)
+        check_resolution(self.orbit, self.fence, enclosure)
 
     @cached_property
     def frame(self) -> StandardFrame:

@@ -9,11 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -180,9 +176,14 @@ def write_csv(path: Path, cols: dict[str, np.ndarray]) -> None:
         np.savetxt(fh, data, fmt=formats, delimiter=",")
 
 
+def dumps_json(data: Any) -> str:
+    """Strict, pretty JSON: NaN and infinity become null, so any JSON reader accepts it."""
+    return json.dumps(_finite(data), indent=2, allow_nan=False)
+
+
 def write_json(path: Path, data: dict[str, Any]) -> None:
-    """Pretty JSON; NaN and infinity become null so any JSON reader accepts the file."""
-    path.write_text(json.dumps(_finite(data), indent=2) + "\n", encoding="utf-8")
+    """:func:`dumps_json` of ``data`` into ``path``."""
+    path.write_text(dumps_json(data) + "\n", encoding="utf-8")
 
 
 def _finite(value: Any) -> Any:
@@ -197,33 +198,6 @@ def _finite(value: Any) -> Any:
     if isinstance(value, np.bool_):
         return bool(value)
     return value
-
-
-@contextmanager
-def atomic_directory(target: Path) -> Iterator[Path]:
-    """Yield a temporary folder that replaces ``target`` only if the block succeeds.
-
-    A failed run therefore leaves no half-written folder, and an older complete run at
-    ``target`` is kept until the new one is ready.
-    """
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    staging.chmod(0o777 & ~umask)
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = target.with_name(f".{target.name}.old-{os.getpid()}")
-        os.replace(target, old)
-    os.replace(staging, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def make_progress(total_steps: int, label: str, enabled: bool) -> Callable[[int, float], None] | None:

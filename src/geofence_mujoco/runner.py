@@ -2,21 +2,26 @@
 
 from __future__ import annotations
 
-import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from geofence_mujoco import yamlio
 from geofence_mujoco.control import MobiusLaw
-from geofence_mujoco.errors import SimulationError
+from geofence_mujoco.errors import EXIT_BREACH_OR_INFEASIBLE, EXIT_OK, EXIT_SIMULATION_ERROR, SimulationError
 from geofence_mujoco.kinematic import UnicyclePlant
+from geofence_mujoco.output import (
+    atomic_directory,
+    check_out_dir,
+    check_video_path,
+    place_file,
+    video_destination,
+)
 from geofence_mujoco.plots import plot_run
 from geofence_mujoco.runlog import (
-    atomic_directory,
     derive_columns,
     make_progress,
     summarize,
@@ -26,11 +31,6 @@ from geofence_mujoco.runlog import (
 from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.simulation import Plant, check_start, make_law, run_loop, start_pose
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
-
-EXIT_OK = 0
-EXIT_BREACH_OR_INFEASIBLE = 1
-EXIT_INVALID_INPUT = 2
-EXIT_SIMULATION_ERROR = 3
 
 
 @dataclass(frozen=True)
@@ -125,9 +125,7 @@ def write_run_folder(sim: Simulation, staging: Path, *, write_plots: bool = True
     """``log.csv``, ``summary.json``, ``scenario.yaml`` and the plots of a simulation."""
     write_csv(staging / "log.csv", sim.cols)
     write_json(staging / "summary.json", sim.summary)
-    (staging / "scenario.yaml").write_text(
-        yaml.safe_dump(sim.scenario.to_dict(), sort_keys=False), encoding="utf-8"
-    )
+    (staging / "scenario.yaml").write_text(yamlio.dump(sim.scenario.to_dict()), encoding="utf-8")
     if write_plots:
         plot_run(sim.scenario, sim.law, sim.cols, staging)
 
@@ -146,20 +144,28 @@ def run_scenario(
 
     Args:
         scenario: validated scenario.
-        out_dir: run folder (written atomically), or None to only return the summary.
+        out_dir: run folder (written atomically, see :mod:`geofence_mujoco.output`), or
+            None to only return the summary.
         video: render the MP4 (only if ``scenario.video.enabled`` too).
-        video_path: where the MP4 goes; default ``video.path`` of the scenario, else
-            ``out_dir / "video.mp4"``.
+        video_path: where the MP4 goes (``--video``; anywhere); default the scenario's
+            ``video.path`` inside the run folder, else ``out_dir / "video.mp4"``.
         workers: render processes (default: every core).
         progress: show progress bars (default: when stderr is a terminal).
         write_plots: write the PNG figures.
 
     Raises:
         ConfigError: invalid geometry for the controller.
+        OutputError: ``out_dir`` or ``video_path`` may not or cannot be written (checked
+            before the simulation starts).
         InfeasibleStartError: infeasible start without ``robot.prealign``.
     """
     show = sys.stderr.isatty() if progress is None else progress
     want_video = video and scenario.video.enabled and out_dir is not None
+    if out_dir is not None:
+        out_dir = check_out_dir(out_dir)
+        if video_path is not None:
+            video_path = check_video_path(video_path)
+        rel_video, external_video = video_destination(video_path, scenario.video.path, out_dir, "video.mp4")
     sim = simulate(scenario, record_frames=want_video, progress=show)
     if out_dir is not None:
         with atomic_directory(out_dir) as staging:
@@ -167,14 +173,13 @@ def run_scenario(
             if want_video:
                 from geofence_mujoco.video.pipeline import render_video
 
-                target = video_path or (Path(scenario.video.path) if scenario.video.path else None)
-                staged = staging / "video.mp4"
+                staged = staging / rel_video
+                staged.parent.mkdir(parents=True, exist_ok=True)
                 info = render_video(
                     scenario, sim.cols, sim.qpos_frames, staged, workers=workers, progress=show
                 )
-                sim.summary["video"] = {**info, "path": str(target or out_dir / "video.mp4")}
+                sim.summary["video"] = {**info, "path": str(external_video or out_dir / rel_video)}
                 write_json(staging / "summary.json", sim.summary)
-                if target is not None:
-                    target.parent.mkdir(parents=True, exist_ok=True)
-                    shutil.move(staged, target)
+                if external_video is not None:
+                    place_file(staged, external_video)
     return RunOutcome(sim.summary, out_dir, sim.exit_code)

@@ -3,8 +3,10 @@
 Every section is a frozen dataclass whose fields carry their own check; the loader walks
 the YAML mapping, rejects unknown keys with a "did you mean" suggestion and reports the
 first bad value as one :class:`~geofence_mujoco.errors.ConfigError` naming the dotted field,
-the value and what is allowed. YAML is read with ``yaml.safe_load`` only. Units are SI,
-angles are degrees in the file.
+the value and what is allowed. YAML is read by :mod:`geofence_mujoco.yamlio` (YAML 1.2 core
+schema, duplicate keys refused, size, depth and alias expansion bounded). Every number has
+a range with a finite maximum (README "Safety of your files and input limits"). Units are
+SI, angles are degrees in the file.
 """
 
 from __future__ import annotations
@@ -21,23 +23,41 @@ from typing import Any
 
 import yaml
 
+from geofence_mujoco import yamlio
 from geofence_mujoco.errors import ConfigError
 
 SCHEMA_VERSION = 1
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+"""A scenario name (it becomes a folder name): matched whole, at most 100 characters."""
 MAX_VIDEO_SIDE_PX = 3840
 MIN_VIDEO_SIDE_PX = 64
+MAX_COORDINATE_M = 1e6
+"""Largest |x| or |y| of a centre or start [m]; geometry.py also checks the gap resolves."""
+MIN_RADIUS_M, MAX_RADIUS_M = 1e-3, 1e4
+"""Range of the orbit and fence radii [m]."""
+MAX_SPEED_MPS = 100.0
+"""Largest forward speed and finite wheel-speed limit [m/s]."""
+MIN_LENGTH_M, MAX_LENGTH_M = 1e-3, 10.0
+"""Range of the robot's wheel separation and wheel radius [m] (body radius: 0 to the maximum)."""
+MAX_GAIN = 1e6
+"""Largest kappa [-] and baseline gain [1/m]."""
+MAX_SEED = 2**63 - 1
+MAX_LATENCY_STEPS = 100_000
 
 
 # --- field checkers ---------------------------------------------------------------------
 
 
 def _number(value: Any, path: str, what: str, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+    if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(path, value, f"must be {what}")
-    if math.isinf(value) and not (allow_inf and value > 0):
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ConfigError(path, value, f"must be {what}") from None
+    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
         raise ConfigError(path, value, f"must be {what}")
-    return float(value)
+    return x
 
 
 def _num(
@@ -68,7 +88,7 @@ def _num(
         if (
             (gt is not None and not x > gt)
             or (ge is not None and not x >= ge)
-            or (le is not None and not x <= le)
+            or (le is not None and not x <= le and not (allow_inf and math.isinf(x)))
         ):
             raise ConfigError(path, value, f"must be {what}")
         return x
@@ -76,10 +96,10 @@ def _num(
     return _spec(default, check)
 
 
-def _int(default: Any = dataclasses.MISSING, *, ge: int = 0) -> Any:
+def _int(default: Any = dataclasses.MISSING, *, ge: int = 0, le: int) -> Any:
     def check(value: Any, path: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < ge:
-            raise ConfigError(path, value, f"must be an integer >= {ge}")
+        if isinstance(value, bool) or not isinstance(value, int) or not ge <= value <= le:
+            raise ConfigError(path, value, f"must be an integer >= {ge} and <= {le}")
         return int(value)
 
     return _spec(default, check)
@@ -105,18 +125,28 @@ def _choice(default: Any, options: tuple[str, ...]) -> Any:
 
 
 def _xy(default: Any = dataclasses.MISSING) -> Any:
+    what = f"a list of two finite numbers [x, y], each in [-{MAX_COORDINATE_M:g}, {MAX_COORDINATE_M:g}] [m]"
+
     def check(value: Any, path: str) -> tuple[float, float]:
         if not isinstance(value, list | tuple) or len(value) != 2:
-            raise ConfigError(path, value, "must be a list of two numbers [x, y] [m]")
-        return tuple(_number(v, path, "a list of two finite numbers [x, y] [m]") for v in value)
+            raise ConfigError(path, value, f"must be {what}")
+        xy = tuple(_number(v, path, what) for v in value)
+        if any(abs(v) > MAX_COORDINATE_M for v in xy):
+            raise ConfigError(path, value, f"must be {what}")
+        return xy
 
     return _spec(default, check)
 
 
 def _name(default: Any = dataclasses.MISSING) -> Any:
     def check(value: Any, path: str) -> str:
-        if not isinstance(value, str) or not NAME_PATTERN.match(value):
-            raise ConfigError(path, value, "must be a name of letters, digits, '_', '.', '-' (no spaces)")
+        if not isinstance(value, str) or not NAME_PATTERN.fullmatch(value):
+            raise ConfigError(
+                path,
+                value,
+                "must be a name of letters, digits, '_', '.', '-' (no spaces), starting with a letter "
+                "or digit, at most 100 characters",
+            )
         return value
 
     return _spec(default, check)
@@ -124,8 +154,24 @@ def _name(default: Any = dataclasses.MISSING) -> Any:
 
 def _path(default: Any = dataclasses.MISSING) -> Any:
     def check(value: Any, path: str) -> str:
-        if not isinstance(value, str) or (value and not value.endswith(".mp4")):
-            raise ConfigError(path, value, "must be a file path ending in .mp4 (or empty for the run folder)")
+        if value == "":
+            return value
+        parts = value.split("/") if isinstance(value, str) else []
+        if (
+            not parts
+            or not value.endswith(".mp4")
+            or value.startswith("/")
+            or any(p in ("", ".", "..") for p in parts)
+            or not all(c.isprintable() and c != "\\" for c in value)
+            or len(value) > 255
+        ):
+            raise ConfigError(
+                path,
+                value,
+                "must be a relative file path inside the run folder ending in .mp4, like "
+                "'videos/run.mp4' (no '..', no absolute path; empty for video.mp4; "
+                "use --video to write elsewhere)",
+            )
         return value
 
     return _spec(default, check)
@@ -165,7 +211,7 @@ class OrbitSpec:
     """The desired circle C."""
 
     center: tuple[float, float] = _xy()
-    radius: float = _num(gt=0.0, unit="m")
+    radius: float = _num(ge=MIN_RADIUS_M, le=MAX_RADIUS_M, unit="m")
     direction: str = _choice("ccw", ("ccw", "cw"))
 
 
@@ -174,7 +220,7 @@ class FenceSpec:
     """The geofence C'."""
 
     center: tuple[float, float] = _xy()
-    radius: float = _num(gt=0.0, unit="m")
+    radius: float = _num(ge=MIN_RADIUS_M, le=MAX_RADIUS_M, unit="m")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -189,8 +235,8 @@ class GeometrySpec:
 class StartSpec:
     """Initial pose."""
 
-    x: float = _num(unit="m")
-    y: float = _num(unit="m")
+    x: float = _num(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M, unit="m")
+    y: float = _num(ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M, unit="m")
     heading_deg: float = _num(ge=-360.0, le=360.0, unit="deg")
 
 
@@ -199,12 +245,12 @@ class RobotSpec:
     """The robot and its drive (defaults: Khepera IV, K-Team ``kb_khepera4.h``)."""
 
     start: StartSpec
-    speed: float = _num(gt=0.0, unit="m/s")
-    wheel_speed_limit: float = _num(0.814, gt=0.0, unit="m/s", allow_inf=True)
+    speed: float = _num(gt=0.0, le=MAX_SPEED_MPS, unit="m/s")
+    wheel_speed_limit: float = _num(0.814, gt=0.0, le=MAX_SPEED_MPS, unit="m/s", allow_inf=True)
     saturation: str = _choice("clip", ("clip", "scale", "turn_priority"))
-    wheel_separation: float = _num(0.1054, gt=0.0, unit="m")
-    wheel_radius: float = _num(0.021, gt=0.0, unit="m")
-    body_radius: float = _num(0.0704, ge=0.0, unit="m")
+    wheel_separation: float = _num(0.1054, ge=MIN_LENGTH_M, le=MAX_LENGTH_M, unit="m")
+    wheel_radius: float = _num(0.021, ge=MIN_LENGTH_M, le=MAX_LENGTH_M, unit="m")
+    body_radius: float = _num(0.0704, ge=0.0, le=MAX_LENGTH_M, unit="m")
     prealign: bool = _flag(False)
 
     def __post_init__(self) -> None:
@@ -221,14 +267,14 @@ class RobotSpec:
 class ControllerSpec:
     """The Möbius barrier law and its loop."""
 
-    kappa: float = _num(gt=0.0)
+    kappa: float = _num(gt=0.0, le=MAX_GAIN)
     root: str = _choice("small", ("small", "large"))
-    rate_hz: float = _num(100.0, gt=0.0, le=10000.0, unit="Hz")
+    rate_hz: float = _num(100.0, ge=1.0, le=10000.0, unit="Hz")
     law: str = _choice("mobius", ("mobius", "baseline"))
-    baseline_gain: float = _num(1.0, gt=0.0, unit="1/m")
-    fence_margin: float = _num(0.0, ge=0.0, unit="m")
+    baseline_gain: float = _num(1.0, gt=0.0, le=MAX_GAIN, unit="1/m")
+    fence_margin: float = _num(0.0, ge=0.0, le=MAX_RADIUS_M, unit="m")
     barrier_floor: float = _num(1e-3, gt=0.0, le=0.5)
-    convergence_tol: float = _num(0.03, gt=0.0, unit="m")
+    convergence_tol: float = _num(0.03, gt=0.0, le=MAX_RADIUS_M, unit="m")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,8 +283,8 @@ class SensorsSpec:
 
     position_noise_std: float = _num(0.0, ge=0.0, le=1.0, unit="m")
     heading_noise_std_deg: float = _num(0.0, ge=0.0, le=90.0, unit="deg")
-    seed: int = _int(0)
-    latency_steps: int = _int(0)
+    seed: int = _int(0, le=MAX_SEED)
+    latency_steps: int = _int(0, le=MAX_LATENCY_STEPS)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,9 +292,9 @@ class VideoSpec:
     """MP4 output."""
 
     enabled: bool = _flag(True)
-    fps: float = _num(30.0, gt=0.0, le=240.0, unit="frames/s")
-    width: int = _int(1280, ge=MIN_VIDEO_SIDE_PX)
-    height: int = _int(720, ge=MIN_VIDEO_SIDE_PX)
+    fps: float = _num(30.0, ge=1.0, le=240.0, unit="frames/s")
+    width: int = _int(1280, ge=MIN_VIDEO_SIDE_PX, le=MAX_VIDEO_SIDE_PX)
+    height: int = _int(720, ge=MIN_VIDEO_SIDE_PX, le=MAX_VIDEO_SIDE_PX)
     camera: str = _choice("top", ("top", "track"))
     layout: str = _choice("single", ("single", "side_by_side", "pip"))
     quality: str = _choice("fast", ("fast", "high"))
@@ -270,7 +316,7 @@ class VideoSpec:
 class PhysicsSpec:
     """MuJoCo settings (physics backend only)."""
 
-    timestep: float = _num(0.002, gt=0.0, le=0.01, unit="s")
+    timestep: float = _num(0.002, ge=1e-6, le=0.01, unit="s")
     wall: bool = _flag(False)
     start_at_speed: bool = _flag(False)
     """True: the robot starts already rolling at robot.speed (the paper's constant-speed
@@ -287,7 +333,7 @@ class Scenario:
     controller: ControllerSpec
     backend: str = _choice("physics", ("physics", "kinematic"))
     duration: float = _num(gt=0.0, le=3600.0, unit="s")
-    version: int = _int(SCHEMA_VERSION, ge=SCHEMA_VERSION)
+    version: int = _int(SCHEMA_VERSION, ge=SCHEMA_VERSION, le=SCHEMA_VERSION)
     sensors: SensorsSpec = field(default_factory=SensorsSpec)
     video: VideoSpec = field(default_factory=VideoSpec)
     physics: PhysicsSpec = field(default_factory=PhysicsSpec)
@@ -382,17 +428,30 @@ def _build(cls: type, data: Any, path: str) -> Any:
         raise err.prefixed(path) from None
 
 
+def parse_override(item: str, example: str = "robot.speed=0.3") -> tuple[str, Any]:
+    """Split ``dotted.key=value`` and read the value as YAML (a plain string if it is not YAML).
+
+    Raises:
+        ConfigError: no ``=`` or no key, or a value that breaks the YAML limits of
+            :mod:`geofence_mujoco.yamlio` (duplicate keys, out-of-range literals, size).
+    """
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError("--set", item, f"must look like key=value, e.g. {example}")
+    try:
+        value = yamlio.load(raw) if raw.strip() else ""
+    except (yaml.constructor.ConstructorError, yamlio.YAMLLimitError) as err:
+        raise ConfigError("--set", item, f"has an invalid value: {_yaml_problem(err)}") from None
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
 def apply_overrides(data: dict[str, Any], overrides: typing.Iterable[str]) -> dict[str, Any]:
     """Apply ``dotted.key=value`` strings (values parsed as YAML) to a raw scenario mapping."""
     for item in overrides:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError("--set", item, "must look like dotted.key=value, e.g. robot.speed=0.3")
-        try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
-        except yaml.YAMLError:
-            value = raw
-        set_dotted(data, key.strip(), value)
+        key, value = parse_override(item)
+        set_dotted(data, key, value)
     return data
 
 
@@ -408,22 +467,29 @@ def set_dotted(data: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
+def _yaml_problem(err: yaml.YAMLError) -> str:
+    mark = getattr(err, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    return f"{getattr(err, 'problem', None) or 'syntax error'}{where}"
+
+
 def read_yaml(path: str | Path) -> dict[str, Any]:
-    """Read a YAML mapping with ``yaml.safe_load``; ConfigError on a missing or bad file."""
+    """Read a YAML mapping with :func:`yamlio.load`; ConfigError on a missing or bad file."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as fh:
+            raw = fh.read(yamlio.MAX_INPUT_BYTES + 1)
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise ConfigError("scenario", str(p), "file not found") from None
-    except (OSError, UnicodeDecodeError) as err:
+    except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ConfigError("scenario", str(p), f"cannot be read ({err.__class__.__name__})") from None
+    if len(raw) > yamlio.MAX_INPUT_BYTES:
+        raise ConfigError("scenario", str(p), f"is larger than {yamlio.MAX_INPUT_BYTES} bytes; not read")
     try:
-        data = yaml.safe_load(text)
+        data = yamlio.load(text)
     except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(err, "problem", None) or "syntax error"
-        raise ConfigError("scenario", str(p), f"is not valid YAML{where}: {problem}") from None
+        raise ConfigError("scenario", str(p), f"is not valid YAML: {_yaml_problem(err)}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):

@@ -1,20 +1,28 @@
 """``geofence-mujoco sweep SWEEP.yaml``: plan, validate and run a Monte Carlo sweep.
 
-Exit codes: 0 every run that could start stayed inside the fence; 1 the sweep completed but
-some run breached the fence; 2 invalid input (one line naming the field, nothing written,
-no run started); 3 a run diverged or failed; 130 interrupted (finished runs are saved: the
-same command resumes).
+Exit codes (the table of :mod:`geofence_mujoco.errors`): 0 every run that could start stayed
+inside the fence; 1 the sweep completed but some run breached the fence; 2 invalid input,
+including an output folder that is not a sweep folder or holds unreadable results (one line
+naming the field, no run started); 3 a run diverged or failed; 130 interrupted (finished
+runs are saved: the same command resumes).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import signal
 import sys
 from pathlib import Path
 
-from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.errors import (
+    EXIT_INTERRUPTED,
+    EXIT_INVALID_INPUT,
+    EXIT_SIMULATION_ERROR,
+    ConfigError,
+    one_line,
+    report_failure,
+    sigterm_interrupts,
+)
 from geofence_mujoco.sweep.driver import SweepInterruptedError, run_sweep
 from geofence_mujoco.sweep.executors import DASK_HINT, EXECUTORS, default_workers, make_executor
 from geofence_mujoco.sweep.plan import plan_sweep
@@ -22,9 +30,6 @@ from geofence_mujoco.sweep.spec import load_sweep
 from geofence_mujoco.sweep.stats import CONFIDENCE
 from geofence_mujoco.sweep.store import ResultStore
 
-EXIT_INVALID_INPUT = 2
-EXIT_FAILED = 3
-EXIT_INTERRUPTED = 130
 DEFAULT_ROOT = Path("runs") / "sweeps"
 
 
@@ -58,6 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--restart", action="store_true", help="discard earlier results in the output folder")
     parser.add_argument("--check", action="store_true", help="validate and plan only; print the plan")
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
     bar = parser.add_mutually_exclusive_group()
     bar.add_argument(
         "--progress", dest="progress", action="store_const", const=True, help="always show progress"
@@ -75,42 +81,42 @@ def main(argv: list[str]) -> int:
     except SystemExit as exit_:
         return int(exit_.code or 0)
     show = sys.stderr.isatty() if args.progress is None else args.progress
-    try:
-        workers = default_workers() if args.workers is None else args.workers
-        _check_options(args, workers)
-        spec = load_sweep(args.sweep, args.overrides)
-        plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
-        out_dir = args.out if args.out is not None else DEFAULT_ROOT / spec.name
-        saved = ResultStore(out_dir).check(plan.digest, args.restart)
-        if args.check:
-            print(
-                f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
-                f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
-                f"digest {plan.digest[:16]}"
-            )
-            return 0
-        executor = make_executor(args.executor, workers, args.scheduler)
-    except ConfigError as err:
-        print(f"error: {args.sweep}: {err}", file=sys.stderr)
-        return EXIT_INVALID_INPUT
-    except KeyboardInterrupt:
-        print("interrupted before any run started", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    previous = _on_sigterm(_interrupt)
-    try:
-        outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
-    except SweepInterruptedError as err:
-        print(f"interrupted: {err}; rerun the same command to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except ConfigError as err:
-        print(f"error: {args.sweep}: {err}", file=sys.stderr)
-        return EXIT_INVALID_INPUT
-    except Exception as err:
-        print(f"error: the sweep stopped: {type(err).__name__}: {err}; rerun to resume", file=sys.stderr)
-        return EXIT_FAILED
-    finally:
-        _on_sigterm(previous)
-        executor.close()
+    with sigterm_interrupts():
+        try:
+            workers = default_workers() if args.workers is None else args.workers
+            _check_options(args, workers)
+            spec = load_sweep(args.sweep, args.overrides)
+            plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
+            out_dir = args.out if args.out is not None else DEFAULT_ROOT / spec.name
+            saved = ResultStore(out_dir).check(plan.digest, args.restart)
+            if args.check:
+                print(
+                    f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
+                    f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
+                    f"digest {plan.digest[:16]}"
+                )
+                return 0
+            executor = make_executor(args.executor, workers, args.scheduler)
+        except KeyboardInterrupt:
+            print("interrupted before any run started", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except Exception as err:
+            return report_failure(err, source=str(args.sweep), debug=args.debug)
+        try:
+            outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
+        except SweepInterruptedError as err:
+            print(one_line(f"interrupted: {err}; rerun the same command to resume"), file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except ConfigError as err:
+            return report_failure(err, source=str(args.sweep), debug=args.debug)
+        except Exception as err:
+            if args.debug:
+                report_failure(err, debug=True)
+            message = f"error: the sweep stopped: {type(err).__name__}: {err}; rerun to resume"
+            print(one_line(message), file=sys.stderr)
+            return EXIT_SIMULATION_ERROR
+        finally:
+            executor.close()
     print(_verdict(outcome.report, outcome.n_executed, outcome.n_resumed, out_dir))
     return outcome.exit_code
 
@@ -156,17 +162,3 @@ def _plan_bar(total: int, enabled: bool):
             bar.close()
 
     return update
-
-
-def _interrupt(_signum, _frame) -> None:
-    raise KeyboardInterrupt
-
-
-def _on_sigterm(handler):
-    """Install a SIGTERM handler; returns the previous one (None off the main thread)."""
-    if handler is None:
-        return None
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except ValueError:
-        return None

@@ -8,16 +8,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from geofence_mujoco.errors import EXIT_BREACH_OR_INFEASIBLE, EXIT_OK, EXIT_SIMULATION_ERROR
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
 from geofence_mujoco.sweep.executors import Executor
 from geofence_mujoco.sweep.plan import PlannedRun, SweepPlan
 from geofence_mujoco.sweep.plots import plot_sweep
 from geofence_mujoco.sweep.report import build_report, write_report
 from geofence_mujoco.sweep.store import ResultStore
-
-EXIT_OK = 0
-EXIT_BREACH = 1
-EXIT_FAILED = 3
 
 
 @dataclass(frozen=True)
@@ -131,8 +128,8 @@ def exit_code(rows: list[dict[str, Any]]) -> int:
     """3 if any run failed, else 1 if any breached the fence, else 0."""
     outcomes = {row["outcome"] for row in rows}
     if outcomes & set(FAILED_OUTCOMES):
-        return EXIT_FAILED
-    return EXIT_BREACH if "breach" in outcomes else EXIT_OK
+        return EXIT_SIMULATION_ERROR
+    return EXIT_BREACH_OR_INFEASIBLE if "breach" in outcomes else EXIT_OK
 
 
 def _describe(run: PlannedRun) -> dict[str, Any]:

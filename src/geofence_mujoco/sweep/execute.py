@@ -13,11 +13,14 @@ mappings (``thm6``) are flattened to ``thm6.<key>``, the ``warnings`` list becom
 
 from __future__ import annotations
 
+import os
 import signal
+import threading
+import time
 from dataclasses import dataclass
 from typing import Any
 
-from geofence_mujoco.errors import InfeasibleStartError, SimulationError
+from geofence_mujoco.errors import EXIT_INTERRUPTED, InfeasibleStartError, SimulationError
 from geofence_mujoco.runner import run_scenario
 from geofence_mujoco.scenario import Scenario
 
@@ -25,6 +28,8 @@ OUTCOMES = ("contained", "breach", "infeasible", "simulation_error", "error")
 FAILED_OUTCOMES = ("simulation_error", "error")
 TIMING_COLUMNS = ("wall_time_s", "realtime_factor")
 """Result columns measured on the clock: they differ between otherwise identical runs."""
+PARENT_POLL_S = 0.5
+"""How often a worker checks that its parent is alive [s]."""
 NESTED_KEYS = ("thm6",)
 """Summary entries that are mappings, or None where they were not computed."""
 
@@ -78,8 +83,30 @@ def result_columns(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def ignore_interrupts() -> None:
-    """Pool initializer: leave Ctrl-C to the parent, which stops the pool itself."""
+    """Pool initializer: leave Ctrl-C to the parent, which stops the pool itself, and exit
+    when the parent dies (see :func:`exit_with_parent`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    exit_with_parent()
+
+
+def exit_with_parent(poll_s: float = PARENT_POLL_S) -> threading.Thread:
+    """Start a daemon thread that ends this process as soon as its parent is gone.
+
+    A ``spawn`` worker whose parent is killed (SIGKILL gives the pool no chance to stop it)
+    is re-parented; it would otherwise run its queue for minutes and keep the caller's
+    stdout open. The thread polls ``os.getppid()``, which changes when the parent dies.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(EXIT_INTERRUPTED)
+
+    thread = threading.Thread(target=watch, name="exit-with-parent", daemon=True)
+    thread.start()
+    return thread
 
 
 def _scalar(value: Any) -> bool:

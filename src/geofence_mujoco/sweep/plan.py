@@ -26,8 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from geofence_mujoco.control import MobiusLaw
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.feasibility import heading_window
+from geofence_mujoco.feasibility import HeadingWindow, heading_window
+from geofence_mujoco.resources import check_run_budget
 from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario, set_dotted
 from geofence_mujoco.simulation import check_start, make_law
 from geofence_mujoco.sweep.grid import cells
@@ -157,6 +159,7 @@ def _plan_run(
     try:
         scenario = parse_scenario(raw)
         law = make_law(scenario)
+        check_run_budget(scenario, video=False)
     except ConfigError as err:
         raise _run_error(index, labels, drawn, err) from None
     infeasible = None
@@ -172,7 +175,7 @@ def _plan_run(
                 fence.center,
                 fence.radius,
                 (start.x, start.y, start.heading_deg),
-                lambda x, y: heading_window(law, x, y),
+                lambda x, y: _window_or_empty(law, x, y),
             )
         except ConfigError as err:
             raise _run_error(index, labels, drawn, err) from None
@@ -202,11 +205,20 @@ def _plan_run(
     return PlannedRun(index, cell, sample, tuple(dict(params).items()), scenario, infeasible)
 
 
+def _window_or_empty(law: MobiusLaw, x_m: float, y_m: float) -> HeadingWindow:
+    """The feasible window, empty at the map's pole (where heading_window refuses)."""
+    try:
+        return heading_window(law, x_m, y_m)
+    except InfeasibleStartError:
+        return HeadingWindow((), 0.0, math.inf, 0.0)
+
+
 def _check_levels(spec: SweepSpec, base: dict[str, Any]) -> None:
     """Build the base with each grid level and each listed random value on its own.
 
     This names the offending level in the message; combinations are checked per run.
     """
+    _check_fixed(spec, base)
     probes: list[tuple[str, Any, list[tuple[str, Any]]]] = []
     for axis in spec.axes:
         for label, level in zip(axis.labels, axis.levels, strict=True):
@@ -225,6 +237,20 @@ def _check_levels(spec: SweepSpec, base: dict[str, Any]) -> None:
             make_law(parse_scenario(raw))
         except ConfigError as err:
             raise ConfigError(where, shown, f"makes an invalid scenario: {err}") from None
+
+
+def _check_fixed(spec: SweepSpec, base: dict[str, Any]) -> None:
+    """Blame a ``set`` value whose own field is invalid on ``set.<key>``, before any grid level."""
+    raw = copy.deepcopy(base)
+    raw["name"] = spec.name
+    if spec.start.draws_position:
+        _place_at_fence_centre(raw)
+    try:
+        parse_scenario(raw)
+    except ConfigError as err:
+        for key, value in spec.fixed:
+            if err.field == key or err.field.startswith(f"{key}."):
+                raise ConfigError(f"set.{key}", value, f"makes an invalid scenario: {err}") from None
 
 
 def _run_error(

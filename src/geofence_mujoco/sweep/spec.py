@@ -14,10 +14,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import NAME_PATTERN, read_yaml, reject_unknown_keys, set_dotted
+from geofence_mujoco.scenario import (
+    MAX_SEED,
+    NAME_PATTERN,
+    parse_override,
+    read_yaml,
+    reject_unknown_keys,
+    set_dotted,
+)
 from geofence_mujoco.sweep.distributions import Distribution, parse_distribution
 from geofence_mujoco.sweep.grid import GridAxis, Override, cell_count, parse_axis
 from geofence_mujoco.sweep.keys import check_key, did_you_mean
@@ -79,13 +84,14 @@ class SweepSpec:
     groups: tuple[tuple[str, ...], ...] = ()
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not NAME_PATTERN.match(self.name):
+        if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):
             raise ConfigError(
                 "name", self.name, "must be a name of letters, digits, '_', '.', '-' (no spaces)"
             )
-        for what, value, low in (("seed", self.seed, 0), ("samples", self.samples, 1)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ConfigError(what, value, f"must be an integer >= {low}")
+        limits = (("seed", self.seed, 0, MAX_SEED), ("samples", self.samples, 1, MAX_RUNS))
+        for what, value, low, high in limits:
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ConfigError(what, value, f"must be an integer >= {low} and <= {high}")
         if not isinstance(self.paired, bool):
             raise ConfigError("paired", self.paired, "must be true or false")
         owner: dict[str, str] = {}
@@ -154,14 +160,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
     (``start.position.margin=0.1``).
     """
     for item in overrides:
-        key, sep, raw = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ConfigError("--set", item, "must look like key=value, e.g. samples=10")
-        try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
-        except yaml.YAMLError:
-            value = raw
+        key, value = parse_override(item, example="samples=10")
         head, _, rest = key.partition(".")
         if head in KEYED_SECTIONS and rest:
             section = data.setdefault(head, {})

@@ -26,7 +26,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.errors import ConfigError, OutputError
+from geofence_mujoco.output import check_creatable, unwritable
 
 MANIFEST_NAME = "sweep.json"
 PARTS_DIR = "parts"
@@ -65,25 +66,23 @@ class ResultStore:
     def check(self, digest: str, restart: bool) -> int:
         """Whether the folder can take this sweep; returns how many rows it already holds.
 
-        Writes nothing.
+        Writes nothing. A folder is this tool's sweep folder if it holds a ``sweep.json``
+        object with a digest; any other non-empty folder, a file or a link is refused, even
+        with ``restart`` (which only discards results of this tool).
 
         Raises:
-            ConfigError: the folder holds rows of a different sweep definition (and
-                ``restart`` is off) or an unreadable manifest.
+            ConfigError: the path may not be used, the folder holds rows of a different
+                sweep definition (and ``restart`` is off), or its manifest or row files are
+                unreadable.
         """
-        if restart or not self.out_dir.exists():
+        check_creatable(self.out_dir.parent, "--out", str(self.out_dir))
+        if self.out_dir.is_symlink() or (self.out_dir.exists() and not self.out_dir.is_dir()):
+            raise OutputError("--out", str(self.out_dir), "exists and is not a folder; give a new name")
+        if not self.out_dir.exists() or not any(self.out_dir.iterdir()):
             return 0
-        has_rows = self.results_path.exists() or any(self._part_files())
-        if not self.manifest_path.exists():
-            if has_rows:
-                raise ConfigError(
-                    "--out", str(self.out_dir), "holds sweep results without sweep.json; use --restart"
-                )
+        manifest = self._manifest()
+        if restart:
             return 0
-        try:
-            manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as err:
-            raise ConfigError("--out", str(self.out_dir), f"has an unreadable sweep.json ({err})") from None
         if manifest.get("digest") != digest:
             raise ConfigError(
                 "--out",
@@ -91,37 +90,87 @@ class ResultStore:
                 "holds results of a different sweep definition (the sweep file, its base scenario or "
                 "the --set values changed); use another --out, or --restart to discard them",
             )
-        return len(self.done()) if has_rows else 0
+        return len(self.done())
+
+    def _manifest(self) -> dict[str, Any]:
+        """The folder's ``sweep.json``; refuses a folder that is not a sweep folder of this tool."""
+        if self.manifest_path.is_symlink() or not self.manifest_path.is_file():
+            raise OutputError(
+                "--out",
+                str(self.out_dir),
+                f"is a folder that this tool did not create (no {MANIFEST_NAME}); it is never written "
+                "into: give a new folder name, or remove it yourself",
+            )
+        try:
+            manifest = json.loads(self.manifest_path.read_text(encoding="utf-8"))
+        except (OSError, ValueError, RecursionError) as err:
+            raise OutputError(
+                "--out", str(self.out_dir), f"has an unreadable {MANIFEST_NAME} ({type(err).__name__})"
+            ) from None
+        if not isinstance(manifest, dict) or not isinstance(manifest.get("digest"), str):
+            raise OutputError(
+                "--out",
+                str(self.out_dir),
+                f"has a {MANIFEST_NAME} that is not a sweep manifest (a JSON object with a digest); "
+                "it was not written by this tool: give a new folder name, or remove it yourself",
+            )
+        return manifest
 
     def open(self, manifest: dict[str, Any], restart: bool) -> None:
-        """Create the folder, discard old results if ``restart``, write the manifest."""
+        """Create the folder, discard old results if ``restart``, write the manifest first.
+
+        Raises:
+            OutputError: the folder cannot be written.
+        """
+        try:
+            self._open(manifest, restart)
+        except OSError as err:
+            raise unwritable("--out", self.out_dir, err) from None
+
+    def _open(self, manifest: dict[str, Any], restart: bool) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         if restart:
             shutil.rmtree(self.out_dir / PARTS_DIR, ignore_errors=True)
             self.results_path.unlink(missing_ok=True)
+        if restart or not self.manifest_path.exists():
+            record = {
+                "format": MANIFEST_FORMAT,
+                "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                **manifest,
+            }
+            _atomic_write_text(self.manifest_path, json.dumps(record, indent=2) + "\n")
         parts = self.out_dir / PARTS_DIR
         parts.mkdir(exist_ok=True)
         for stale in parts.glob(f"*{TMP_SUFFIX}"):
             stale.unlink(missing_ok=True)
-        numbers = [int(p.stem.split("-")[1]) for p in self._part_files()]
+        numbers = [int(p.stem.split("-")[1]) for p in self._part_files() if p.stem.split("-")[1].isdigit()]
         self._next_part = max(numbers, default=-1) + 1
-        if self.manifest_path.exists() and not restart:
-            return
-        record = {
-            "format": MANIFEST_FORMAT,
-            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            **manifest,
-        }
-        _atomic_write_text(self.manifest_path, json.dumps(record, indent=2) + "\n")
 
     def done(self) -> set[int]:
         """Run indices already saved."""
-        import pyarrow.parquet as pq
 
         done: set[int] = set()
         for path in self._row_files():
-            done.update(pq.read_table(path, columns=["run"]).column("run").to_pylist())
+            done.update(self._read(path, columns=["run"]).column("run").to_pylist())
         return done
+
+    def _read(self, path: Path, columns: list[str] | None = None):
+        """One row file as a pyarrow table; ConfigError with a ``--restart`` hint if it is damaged."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path, columns=columns)
+            if "run" not in table.column_names:
+                raise pa.ArrowInvalid("no 'run' column")
+        except (pa.ArrowException, OSError) as err:
+            raise ConfigError(
+                "--out",
+                str(self.out_dir),
+                f"holds an unreadable result file {path.relative_to(self.out_dir)} "
+                f"({type(err).__name__}: {err}); rerun with --restart to discard the saved results",
+            ) from None
+        return table
 
     def append(self, row: dict[str, Any]) -> None:
         """Queue one row; writes a part file when the batch is full or old enough."""
@@ -146,9 +195,8 @@ class ResultStore:
     def load(self) -> list[dict[str, Any]]:
         """Every saved row, sorted by run index, one per index."""
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
-        tables = [pq.read_table(path) for path in self._row_files()]
+        tables = [self._read(path) for path in self._row_files()]
         if not tables:
             return []
         rows = pa.concat_tables(tables, promote_options="permissive").to_pylist()

@@ -1,0 +1,102 @@
+"""A run's memory and time, estimated before it starts, and the limits they must keep.
+
+The loop keeps every control step in memory (the log columns, the derived columns and the
+CSV block), so memory grows with duration x rate; MuJoCo's cost grows with the number of
+physics steps, duration / physics.timestep; the video with frames x pixels. The constants
+were measured on the 2-core development machine (a 20 s, 5 kHz kinematic run; 10 s and 2 s
+physics runs of ``khepera_experiment``; the video benchmark) and err on the safe side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.scenario import Scenario
+
+BYTES_PER_CONTROL_STEP = 1000
+"""Peak memory per logged control step [bytes] (measured 815: ~100 float64 values)."""
+BYTES_PER_VIDEO_FRAME_STATE = 256
+"""Recorded MuJoCo state per video frame [bytes] (qpos of the arena, float64)."""
+SECONDS_PER_CONTROL_STEP = 1e-4
+"""Wall time of one control step of loop, law and logging [s] (measured 0.5-1.4e-4)."""
+SECONDS_PER_PHYSICS_STEP = 4e-5
+"""Wall time of one MuJoCo step of the Khepera arena [s] (measured 3.6e-5)."""
+SECONDS_PER_VIDEO_PIXEL = 2.5e-8
+"""Render plus encode time per output pixel, default worker count [s] (measured 2.2e-8)."""
+MAX_RUN_MEMORY_BYTES = 2 * 1024**3
+"""Largest estimated memory of one run [bytes]."""
+MAX_RUN_TIME_S = 3600.0
+"""Largest estimated wall time of one run [s]."""
+ANNOUNCE_TIME_S = 60.0
+"""Runs estimated to take longer than this are announced before they start [s]."""
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    """What one run will roughly need.
+
+    Attributes:
+        control_steps: logged control steps [-].
+        physics_steps: MuJoCo steps, 0 on the kinematic backend [-].
+        video_frames: frames to render, 0 without video [-].
+        memory_bytes: peak memory of the run [bytes].
+        time_s: wall time [s].
+    """
+
+    control_steps: int
+    physics_steps: int
+    video_frames: int
+    memory_bytes: float
+    time_s: float
+
+    def describe(self) -> str:
+        """``about 12 s and 35 MB`` for messages."""
+        return f"about {self.time_s:.3g} s and {self.memory_bytes / 1e6:.3g} MB"
+
+
+def estimate_run(scenario: Scenario, *, video: bool) -> RunEstimate:
+    """Steps, frames, memory and time of ``scenario`` (``video``: the MP4 is rendered)."""
+    steps = scenario.n_control_steps
+    physics = round(scenario.duration / scenario.physics.timestep) if scenario.backend == "physics" else 0
+    v = scenario.video
+    frames = round(scenario.duration * v.fps) + 1 if video and v.enabled else 0
+    memory = steps * BYTES_PER_CONTROL_STEP + frames * BYTES_PER_VIDEO_FRAME_STATE
+    time_s = (
+        steps * SECONDS_PER_CONTROL_STEP
+        + physics * SECONDS_PER_PHYSICS_STEP
+        + frames * v.width * v.height * SECONDS_PER_VIDEO_PIXEL
+    )
+    return RunEstimate(steps, physics, frames, float(memory), time_s)
+
+
+def check_run_budget(scenario: Scenario, *, video: bool) -> RunEstimate:
+    """The estimate of ``scenario``, or a ConfigError if it is past a limit.
+
+    Raises:
+        ConfigError: estimated memory above :data:`MAX_RUN_MEMORY_BYTES` or time above
+            :data:`MAX_RUN_TIME_S`; the message names the fields that drive it.
+    """
+    est = estimate_run(scenario, video=video)
+    if est.memory_bytes > MAX_RUN_MEMORY_BYTES:
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            f"at controller.rate_hz = {scenario.controller.rate_hz:g} gives {est.control_steps} logged "
+            f"steps, about {est.memory_bytes / 1e9:.3g} GB (limit {MAX_RUN_MEMORY_BYTES / 1e9:.3g} GB); "
+            "shorten duration or lower controller.rate_hz",
+        )
+    if est.time_s > MAX_RUN_TIME_S:
+        drivers = "duration, controller.rate_hz"
+        if est.physics_steps:
+            drivers += ", physics.timestep (raise it)"
+        if est.video_frames:
+            drivers += ", video size and fps (or --no-video)"
+        raise ConfigError(
+            "duration",
+            scenario.duration,
+            f"gives a run of about {est.time_s / 3600:.3g} h (limit {MAX_RUN_TIME_S / 3600:g} h: "
+            f"{est.control_steps} control steps, {est.physics_steps} physics steps, "
+            f"{est.video_frames} frames); reduce {drivers}",
+        )
+    return est
