@@ -192,7 +192,13 @@ def _check(scenario, as_json: bool) -> int:
         if as_json:
             print(dumps_json({"scenario": scenario.name, "feasible": False, "infeasible_reason": str(err)}))
         raise
-    print(dumps_json(report) if as_json else format_report(report))
+    estimate = check_run_budget(scenario, video=False)
+    if as_json:
+        report.update(estimate_time_s=estimate.time_s, estimate_memory_bytes=estimate.memory_bytes)
+        print(dumps_json(report))
+    else:
+        print(format_report(report))
+        print(f"run estimate       {estimate.describe()} (without video)")
     return EXIT_OK if report["feasible"] or report["prealign"] else EXIT_BREACH_OR_INFEASIBLE
 
 

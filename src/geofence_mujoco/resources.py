@@ -24,7 +24,7 @@ SECONDS_PER_PHYSICS_STEP = 4e-5
 """Wall time of one MuJoCo step of the Khepera arena [s] (measured 3.6e-5)."""
 SECONDS_PER_VIDEO_PIXEL = 2.5e-8
 """Render plus encode time per output pixel, default worker count [s] (measured 2.2e-8)."""
-MAX_RUN_MEMORY_BYTES = 2 * 1024**3
+MAX_RUN_MEMORY_BYTES = 2e9
 """Largest estimated memory of one run [bytes]."""
 MAX_RUN_TIME_S = 3600.0
 """Largest estimated wall time of one run [s]."""
