@@ -26,7 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from geofence_mujoco.errors import ConfigError, OutputError
+from geofence_mujoco.errors import ConfigError, OutputError, one_line
 from geofence_mujoco.output import check_creatable, unwritable
 
 MANIFEST_NAME = "sweep.json"
@@ -167,8 +167,8 @@ class ResultStore:
             raise ConfigError(
                 "--out",
                 str(self.out_dir),
-                f"holds an unreadable result file {path.relative_to(self.out_dir)} "
-                f"({type(err).__name__}: {err}); rerun with --restart to discard the saved results",
+                f"holds an unreadable result file {path.relative_to(self.out_dir)}; rerun with --restart "
+                f"to discard the saved results ({type(err).__name__}: {one_line(str(err), 80)})",
             ) from None
         return table
 
