@@ -37,7 +37,8 @@ NUMERIC_FIELDS = (
 EXTREME_TEXT = (
     "1" + "0" * 400, "1e400", "-1e400", "1e308", "-1e308", "5e-324", "0", "-0.0", ".inf", "-.inf",
     ".nan", "1:30", "1e-3", "0x10", "0o17", "yes", "~", "[]", "{}", "[1, 2]", "'3'", "1_000",
-    "2001-12-14", "!!binary aGk=", "*nope", "&a 1", "9" * 30, "-" * 3, '"abc\\n"',
+    "2001-12-14", "!!binary aGk=", "*nope", "&a 1", "9" * 30, "-" * 3, '"abc\\n"', "!!timestamp x",
+    "!!int 0x", "!!bool 7", "!!map [1]", "!!set {a}", "!!float", "!!python/name:os.system", "? [a]\n: 1",
 )  # fmt: skip
 
 
@@ -58,9 +59,10 @@ def snapshot(root: Path) -> dict[str, str]:
 
 
 def assert_contract(code: int, err: str) -> None:
-    """Exit code in {0, 1, 2, 3}, no traceback, at most one bounded stderr line."""
+    """Exit code in {0, 1, 2, 3}, no traceback, at most one bounded stderr line, no bug."""
     assert code in ALLOWED_CODES, (code, err)
     assert "Traceback" not in err, err
+    assert "error: unexpected" not in err, err  # exit 3 for a caught bug is still a bug
     lines = err.strip().splitlines()
     assert len(lines) <= 1, err
     assert all(len(line) <= MAX_MESSAGE_CHARS for line in lines), err

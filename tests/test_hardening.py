@@ -19,7 +19,14 @@ from geofence_mujoco import yamlio
 from geofence_mujoco.cli import main
 from geofence_mujoco.errors import ConfigError, GeometryError, shorten
 from geofence_mujoco.geometry import Circle, GeofenceGeometry
-from geofence_mujoco.output import MARKER_NAME, atomic_directory, clean_leftovers, is_run_folder
+from geofence_mujoco.output import (
+    MARKER_NAME,
+    atomic_directory,
+    clean_leftovers,
+    inside,
+    is_run_folder,
+    video_destination,
+)
 from geofence_mujoco.resources import MAX_RUN_MEMORY_BYTES, estimate_run
 from geofence_mujoco.scenario import parse_scenario
 from geofence_mujoco.sweep import command
@@ -167,10 +174,12 @@ def test_video_with_no_video_is_a_usage_error(scenario_file, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.yaml"]
 
 
-def test_shipped_scenarios_write_videos_into_their_run_folder():
-    data = yaml.safe_load((SCENARIOS / "khepera_experiment.yaml").read_text())
-    scenario = parse_scenario(data)
-    assert not os.path.isabs(scenario.video.path) and ".." not in scenario.video.path.split("/")
+@pytest.mark.parametrize("name", ["khepera_experiment", "khepera_general_cw", "compare_baseline"])
+def test_shipped_scenarios_never_write_the_showcase_videos(name, tmp_path):
+    scenario = parse_scenario(yamlio.load((SCENARIOS / f"{name}.yaml").read_text()))
+    out = tmp_path / "runs" / name
+    rel, external = video_destination(None, scenario.video.path, out, "video.mp4")
+    assert external is None and inside(out / rel, out) == rel
 
 
 # --- exit codes and messages --------------------------------------------------------------
@@ -187,8 +196,10 @@ def test_debug_shows_the_traceback_of_an_unexpected_error(scenario_file, monkeyp
         raise ZeroDivisionError("boom")
 
     monkeypatch.setattr("geofence_mujoco.report.a_priori", broken)
-    code, _, err = run_cli(["check", scenario_file], capsys)
+    code = main(["check", str(scenario_file)])
+    err = capsys.readouterr().err
     assert code == 3 and "unexpected ZeroDivisionError: boom" in err and "--debug" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert main(["check", str(scenario_file), "--debug"]) == 3
     assert "Traceback" in capsys.readouterr().err
 
@@ -222,6 +233,8 @@ def test_yaml_12_numbers_booleans_and_sexagesimals():
     [
         ("a: 1\na: 2\n", "duplicate key"),
         ("a: 1e400\n", "double range"),
+        ("a: !!timestamp x\n", "cannot build"),
+        ("a: !!map [1]\n", "expected a mapping"),
         ("a: " + "9" * 30 + "\n", "out of range"),
         ("a: " + "[" * 100 + "]" * 100 + "\n", "nested deeper"),
         (

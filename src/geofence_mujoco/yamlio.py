@@ -72,6 +72,8 @@ class StrictLoader(yaml.SafeLoader):
             self._depth -= 1
 
     def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if not isinstance(node, MappingNode):
+            return super().construct_mapping(node, deep=deep)  # raises "expected a mapping node"
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=True)
@@ -157,7 +159,15 @@ def load(text: str) -> Any:
         size = _expanded_size(node, {})
         if size > MAX_NODES:
             raise YAMLLimitError(f"expands to more than {MAX_NODES} values through aliases", node.start_mark)
-        return loader.construct_document(node)
+        try:
+            return loader.construct_document(node)
+        except yaml.YAMLError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as err:
+            # a safe constructor that chokes on an explicit tag (``!!timestamp x``, ``!!bool 7``)
+            raise ConstructorError(
+                None, None, f"cannot build a value ({type(err).__name__}: {str(err)[:60]})", None
+            ) from None
     finally:
         loader.dispose()
 
