@@ -16,4 +16,4 @@ controller:
   kappa: 0.7
   root: large
   rate_hz: 100
-video: {enabled: true, fps: 30, width: 1280, height: 720, layout: pip, path: videos/khepera_general_cw.mp4}
+video: {enabled: true, fps: 30, width: 1280, height: 720, layout: pip}
