@@ -14,6 +14,7 @@ seed: 20240601
 samples: 334
 paired: true
 set:
+  controller.robust.enabled: false   # the first release's table: the paper's law as printed
   duration: 30.0
 grid:
   controller:

@@ -20,8 +20,9 @@ PHYSICS_SCENARIOS = sorted(
     p for p in SCENARIOS.glob("*.yaml") if yaml.safe_load(p.read_text()).get("backend") == "physics"
 )
 RESIDUAL_ORBIT_ERROR_M = 0.1
-"""Bound on the physics runs' final orbit error: the law has no integral action, and the
-simulated tyres' 0.15-0.26 deg sideslip leaves a residual of up to ~7 cm (README)."""
+"""Bound on the final orbit error of these short (30-40 s) runs, some of which have not yet
+converged (kappa 0.005 on the whole-body fence); the robust layer's sub-centimetre residual
+is tested on long runs in test_robust.py."""
 
 
 def physics_summary(path, *overrides) -> dict:

@@ -1,7 +1,7 @@
 """What the robust layer assumes about each backend's plant, with where each number comes from.
 
 Pure Python (no MuJoCo). The physics numbers were measured on ``models/khepera4`` with
-``benchmarks/plant_identification.py``, which prints them; the README's diagnosis table shows
+``scripts/plant_identification.py``, which prints them; the README's diagnosis table shows
 what each one does to the closed loop.
 """
 

@@ -80,6 +80,7 @@ def a_priori(scenario: Scenario) -> dict[str, Any]:
         "position_bound": None,
         "steady_state_omega_radps": robot.speed / scenario.geometry.orbit.radius,
         "kappa": setup.kappa,
+        "kappa_given": scenario.controller.kappa,
         "barrier_gain_per_s": barrier_gain,
         "kappa_exceeds_plant": barrier_gain > setup.plant_gain_limit_per_s,
         "barrier_time_constant_s": barrier_time_constant(law.barrier_delta, setup.kappa, law.max_gain),
@@ -145,9 +146,12 @@ def format_report(report: dict[str, Any]) -> str:
         )
     elif report["prealign"]:
         lines.append("pre-alignment      on: the robot will first turn in place to the best heading")
-    auto = " (auto)" if robust["kappa_auto"] else ""
+    given = report["kappa_given"]
+    shown = f"auto = {report['kappa']:.4g}" if robust["kappa_auto"] else f"{given:g}"
+    if not robust["kappa_auto"] and report["kappa"] != given:
+        shown += f" ({report['kappa']:.4g} with delta')"
     lines.append(
-        f"kappa              {report['kappa']:.4g}{auto}: barrier gain kappa / delta^2 = "
+        f"kappa              {shown}: barrier gain kappa / delta^2 = "
         f"{report['barrier_gain_per_s']:.3g} 1/s, decay time of |E| near the orbit "
         f"{report['barrier_time_constant_s']:.3g} s"
     )

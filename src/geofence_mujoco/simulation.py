@@ -13,6 +13,7 @@ The plant is the only thing that differs between the kinematic and physics backe
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import time
@@ -360,7 +361,7 @@ def run_loop(
     controller = make_controller(scenario, law)
     rows: list[tuple] = []
     phase = PHASE_PREALIGN if prealign else PHASE_LAW
-    target = start_pose(scenario)[2]
+    target = heading_window(law, *start_pose(scenario)[:2]).best_heading_rad if prealign else 0.0
     prealign_turn_max = 2.0 * PREALIGN_WHEEL_SHARE * robot.wheel_speed_limit / robot.wheel_separation
     prealign_steps = 0
     wall_start = time.perf_counter()
@@ -387,10 +388,8 @@ def run_loop(
         xm, ym, hm = sensor.measure(k, x, y, heading)
         clamped = False
         if phase == PHASE_PREALIGN:
-            try:
+            with contextlib.suppress(InfeasibleStartError):  # a noisy measurement at the map's pole
                 target = heading_window(law, xm, ym).best_heading_rad
-            except InfeasibleStartError:  # noise put the measurement at the map's pole
-                pass
             err = wrap_angle(target - hm)
             if abs(err) < PREALIGN_TOL_RAD:
                 phase = PHASE_LAW

@@ -9,6 +9,7 @@ For each group of the sweep file (and for all runs together) a row gives:
 * the distribution of each run's minimum fence margin over the ``n_runs``: min, 5th
   percentile, median [m] (negative: a breach);
 * the median convergence time of the runs that converged, and ``n_never_converged``;
+* the median and 95th percentile of the final orbit error (the residual);
 * ``saturated_share``: the mean share of control steps with a wheel at its limit, and
   ``n_saturated_runs``: runs with any such step;
 * ``start_redraws``: positions redrawn for having no feasible heading.
@@ -66,6 +67,7 @@ def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         r["convergence_time_s"] for r in ran if r.get("converged") and r.get("convergence_time_s") is not None
     ]
     saturation = [r.get("saturated_fraction") or 0.0 for r in ran]
+    residuals = [r["final_orbit_error_m"] for r in ran if r.get("final_orbit_error_m") is not None]
     return {
         "n_samples": len(rows),
         "n_infeasible": sum(r["outcome"] == "infeasible" for r in rows),
@@ -82,6 +84,8 @@ def group_stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "min_margin_median_m": quantile(margins, 0.5),
         "convergence_median_s": quantile(converged, 0.5),
         "n_never_converged": n - len(converged),
+        "final_orbit_error_median_m": quantile(residuals, 0.5),
+        "final_orbit_error_p95_m": quantile(residuals, 0.95),
         "saturated_share": sum(saturation) / n if n else None,
         "n_saturated_runs": sum(s > 0.0 for s in saturation),
         "start_redraws": sum(r.get(REDRAWS_COLUMN) or 0 for r in rows),

@@ -1,0 +1,194 @@
+"""Regenerate the README's generated blocks from real runs and committed reports.
+
+Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in README.md:
+
+* ``check-example``, ``run-example``: what ``check`` and ``run --no-video`` print for
+  ``scenarios/khepera_experiment.yaml`` (run now, in-process);
+* ``plant``: ``reports/plant_identification.json`` (``scripts/plant_identification.py``);
+* ``diagnosis``: ``reports/containment_diagnosis.json`` (``scripts/diagnose_containment.py``);
+* ``containment``: the sweep reports under ``sweeps/results/containment*/``.
+
+    python scripts/readme_blocks.py           # rewrite README.md
+    python scripts/readme_blocks.py --check   # exit 1 if README.md is stale (a test runs this)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+from geofence_mujoco.cli import main as cli_main
+
+REPO = Path(__file__).resolve().parents[1]
+README = REPO / "README.md"
+EXAMPLE = "scenarios/khepera_experiment.yaml"
+DIAGNOSIS_VARIANTS = {
+    "kinematic": "ideal unicycle, 100 Hz hold (the paper's model)",
+    "kinematic+slip": "ideal unicycle + the model's measured sideslip and speed/turn shortfall",
+    "physics": "MuJoCo Khepera IV as shipped",
+    "physics/stiff_drive": "torque limit x100, servo gain x10 (actuator dynamics removed)",
+    "physics/500Hz": "2 ms hold instead of 10 ms (ZOH period)",
+    "physics/axle_pose": "pose read under the axle, not at the shell centre (site offset, tilt)",
+    "physics+speed_feedback": "law evaluated at the encoder speed (speed mismatch)",
+    "physics+course": "law fed the estimated course (sideslip)",
+    "physics+robust": "the whole robust layer (default)",
+}
+CONTAINMENT_REPORTS = (
+    ("sweeps/results/containment/report.json", ["law", "controller.kappa"]),
+    ("sweeps/results/containment/report.json", ["law", "robot.speed"]),
+    ("sweeps/results/containment/report.json", ["law", "noise"]),
+    ("sweeps/results/containment_long/report.json", ["law"]),
+)
+
+
+def _cli(args: list[str], cwd: Path) -> str:
+    out, err = io.StringIO(), io.StringIO()
+    previous = Path.cwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            cli_main(args)
+    finally:
+        os.chdir(previous)
+    return out.getvalue().rstrip("\n")
+
+
+def check_example() -> str:
+    text = _cli(["check", EXAMPLE], REPO)
+    return f"```text\n$ geofence-mujoco check {EXAMPLE}\n{text}\n```"
+
+
+def run_example() -> str:
+    with tempfile.TemporaryDirectory() as tmp:
+        text = _cli(["run", str(REPO / EXAMPLE), "--no-video", "--no-progress"], Path(tmp))
+    return f"```text\n$ geofence-mujoco run {EXAMPLE} --no-video\n{text}\n```"
+
+
+def plant() -> str:
+    report = json.loads((REPO / "reports" / "plant_identification.json").read_text())
+    lines = [
+        "| command v [m/s], omega [rad/s] | realised speed | realised turn rate | sideslip [deg] "
+        "| slip time [ms] |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for c in report["circles"]:
+        turn = "-" if c["turn_share"] is None else f"{100 * (c['turn_share'] - 1):+.2f} %"
+        slip = "-" if c["slip_time_s"] is None else f"{1000 * c['slip_time_s']:+.2f}"
+        lines.append(
+            f"| {c['speed_mps']:g}, {c['omega_radps']:g} | {100 * (c['speed_share'] - 1):+.2f} % | {turn} "
+            f"| {c['sideslip_deg']:+.3f} | {slip} |"
+        )
+    step, launch = report["turn_step"], report["launch"]
+    lines += [
+        "",
+        f"Turn-rate step 0 -> 1 rad/s at 0.5 m/s: {step['omega_at_10ms']:.2f} rad/s after 10 ms, "
+        f"{step['omega_at_20ms']:.2f} after 20 ms, {step['omega_at_60ms']:.2f} after 60 ms (overshoot, peak "
+        f"{step['peak_radps']:.2f}), {step['omega_at_150ms']:.2f} after 150 ms. Launch from rest with "
+        f"(0.5 m/s, 0.5 rad/s) commanded: both wheels run at the same speed for the first "
+        f"{launch['straight_for_s']:.2f} s (each servo at its torque limit, none left to turn).",
+    ]
+    return "\n".join(lines)
+
+
+def diagnosis() -> str:
+    report = json.loads((REPO / "reports" / "containment_diagnosis.json").read_text())
+    rows = report["rows"]
+    kappas = sorted({r["kappa"] for r in rows})
+    speeds = sorted({r["speed_mps"] for r in rows})
+    header = "| variant | " + " | ".join(f"kappa {k:g}" for k in kappas) + " | breaches |"
+    lines = [
+        f"Residual orbit error [cm] (max over the last 10 % of a {report['duration_s']:g} s run), worst over "
+        f"v in {{{', '.join(f'{s:g}' for s in speeds)}}} m/s; `!` marks a kappa where a run left the fence. "
+        f"{report['geometry']}.",
+        "",
+        header,
+        "| --- | " + " | ".join("---" for _ in kappas) + " | --- |",
+    ]
+    for variant, what in DIAGNOSIS_VARIANTS.items():
+        cells = []
+        mine = [r for r in rows if r["variant"] == variant]
+        if not mine:
+            continue
+        for k in kappas:
+            runs = [r for r in mine if r["kappa"] == k]
+            worst = max(r["residual_m"] for r in runs)
+            mark = "!" if not all(r["contained"] for r in runs) else ""
+            cells.append(f"{100 * worst:.1f}{mark}" if worst < 10 else f">1000{mark}")
+        breaches = sum(not r["contained"] for r in mine)
+        lines.append(f"| `{variant}`: {what} | " + " | ".join(cells) + f" | {breaches}/{len(mine)} |")
+    return "\n".join(lines)
+
+
+def containment() -> str:
+    lines = [
+        "| sweep | row | paper-feasible starts | accepted | run | breaches | worst margin [m] | "
+        "residual median / p95 [cm] | median conv. [s] | never conv. |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for path, by in CONTAINMENT_REPORTS:
+        file = REPO / path
+        if not file.exists():
+            continue
+        report = json.loads(file.read_text())
+        group = next(g for g in report["groups"] if g["by"] == by)
+        for row in group["rows"]:
+            label = ", ".join(f"{k.split('.')[-1]} {v}" for k, v in row["group"].items())
+            n = row["n_samples"]
+            accepted = n - row["n_infeasible"]
+            res = row.get("final_orbit_error_median_m"), row.get("final_orbit_error_p95_m")
+            residual = "-" if res[0] is None else f"{100 * res[0]:.2f} / {100 * res[1]:.2f}"
+            conv = row["convergence_median_s"]
+            breaches = row["n_runs"] - row["n_contained"]
+            lines.append(
+                f"| {report['sweep']} | {label} | {n} "
+                f"| {accepted} ({100 * accepted / n:.1f} %) | {row['n_runs']} | {breaches} "
+                f"| {row['min_margin_m']:+.4f} | {residual} | {'-' if conv is None else f'{conv:.1f}'} "
+                f"| {row['n_never_converged']} |"
+            )
+    return "\n".join(lines)
+
+
+BLOCKS = {
+    "check-example": check_example,
+    "run-example": run_example,
+    "plant": plant,
+    "diagnosis": diagnosis,
+    "containment": containment,
+}
+
+
+def render(text: str) -> str:
+    for name, make in BLOCKS.items():
+        pattern = re.compile(rf"(<!-- begin:{name} -->\n)(?:.*?\n)?(<!-- end:{name} -->)", re.S)
+        if not pattern.search(text):
+            raise SystemExit(f"README.md has no block {name!r}")
+        try:
+            body = make()
+        except FileNotFoundError as err:
+            print(f"block {name}: {err.filename} is missing; left as it was", file=sys.stderr)
+            continue
+        text = pattern.sub(lambda m, body=body: m.group(1) + body + "\n" + m.group(2), text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    old = README.read_text(encoding="utf-8")
+    new = render(old)
+    if "--check" in argv:
+        if new != old:
+            print("README.md is stale: run python scripts/readme_blocks.py", file=sys.stderr)
+            return 1
+        return 0
+    README.write_text(new, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
