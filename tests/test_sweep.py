@@ -161,6 +161,29 @@ def test_interrupted_sweep_resumes_without_redoing_finished_runs(small, tmp_path
     assert third.n_executed == 0 and third.n_resumed == 12
 
 
+def test_report_only_reports_what_an_interrupted_sweep_saved(small, tmp_path, capsys):
+    path, plan, _ = small
+    out = tmp_path / "partial"
+    args = [str(path), "--out", str(out), "--no-progress", "--report-only"]
+    assert command.main(args) == 2
+    assert "holds no saved runs" in capsys.readouterr().err
+    seen: list[int] = []
+
+    def stop_after_three(row):
+        seen.append(row["run"])
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(SweepInterruptedError):
+        run_sweep(plan, out, LocalExecutor(1), progress=False, on_row=stop_after_three)
+    saved = ResultStore(out).done()
+    assert command.main(args) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert not report["complete"] and report["n_saved"] == len(saved) < report["n_planned"]
+    assert report["overall"]["n_runs"] == 3
+    assert ResultStore(out).done() == saved
+
+
 def test_changed_definition_is_refused_then_restarted(small, tmp_path, capsys):
     path, _, _ = small
     out = tmp_path / "changed"

@@ -23,7 +23,7 @@ from geofence_mujoco.errors import (
     report_failure,
     sigterm_interrupts,
 )
-from geofence_mujoco.sweep.driver import SweepInterruptedError, run_sweep
+from geofence_mujoco.sweep.driver import SweepInterruptedError, report_saved, run_sweep
 from geofence_mujoco.sweep.executors import DASK_HINT, EXECUTORS, default_workers, make_executor
 from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
@@ -63,6 +63,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--restart", action="store_true", help="discard earlier results in the output folder")
     parser.add_argument("--check", action="store_true", help="validate and plan only; print the plan")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="write the report of the runs saved so far in the output folder; run nothing",
+    )
     parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
     bar = parser.add_mutually_exclusive_group()
     bar.add_argument(
@@ -103,7 +108,10 @@ def main(argv: list[str]) -> int:
         except Exception as err:
             return report_failure(err, source=str(args.sweep), debug=args.debug)
         try:
-            outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
+            if args.report_only:
+                outcome = report_saved(plan, out_dir)
+            else:
+                outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
         except SweepInterruptedError as err:
             print(one_line(f"interrupted: {err}; rerun the same command to resume"), file=sys.stderr)
             return EXIT_INTERRUPTED

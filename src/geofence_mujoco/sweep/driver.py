@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geofence_mujoco.errors import EXIT_BREACH_OR_INFEASIBLE, EXIT_OK, EXIT_SIMULATION_ERROR
+from geofence_mujoco.errors import EXIT_BREACH_OR_INFEASIBLE, EXIT_OK, EXIT_SIMULATION_ERROR, ConfigError
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
 from geofence_mujoco.sweep.executors import Executor
 from geofence_mujoco.sweep.plan import PlannedRun, SweepPlan
@@ -118,10 +118,30 @@ def run_sweep(
     rows = store.load()
     if len(rows) == len(plan.runs):
         store.consolidate(rows)
+    return _write_report(plan, rows, out_dir, len(done), executed)
+
+
+def report_saved(plan: SweepPlan, out_dir: Path) -> SweepOutcome:
+    """Write the report of the rows saved so far in ``out_dir``, running nothing.
+
+    For a look at a long sweep while it runs, or at one stopped early: the report says
+    ``complete: false`` and its groups hold only the saved rows.
+
+    Raises:
+        ConfigError: ``out_dir`` holds no results of this sweep.
+    """
+    store = ResultStore(out_dir)
+    if store.check(plan.digest, False) == 0:
+        raise ConfigError("--report-only", str(out_dir), "holds no saved runs of this sweep")
+    rows = store.load()
+    return _write_report(plan, rows, out_dir, len(rows), 0)
+
+
+def _write_report(plan: SweepPlan, rows: list[dict[str, Any]], out_dir: Path, resumed: int, executed: int):
     report = build_report(plan, rows)
     figures = plot_sweep(plan, rows, out_dir) if rows else []
     write_report(report, out_dir, figures)
-    return SweepOutcome(rows, len(done), executed, report, out_dir, exit_code(rows))
+    return SweepOutcome(rows, resumed, executed, report, out_dir, exit_code(rows))
 
 
 def exit_code(rows: list[dict[str, Any]]) -> int:
