@@ -332,15 +332,9 @@ class LoopResult:
     """The robust layer's final slip estimate (None without course compensation) [s]."""
 
 
-def run_loop(
-    scenario: Scenario,
-    law: MobiusLaw,
-    plant: Plant,
-    *,
-    prealign: bool,
-    on_step: Callable[[int, float], None] | None = None,
-) -> LoopResult:
-    """Run the closed loop for ``scenario.duration``.
+class ClosedLoop:
+    """The closed loop of a scenario, one control step at a time (used by :func:`run_loop`
+    and by the interactive viewer, so both run exactly the same loop).
 
     Args:
         scenario: validated scenario.
@@ -351,84 +345,154 @@ def run_loop(
             step's row is logged and before the plant advances, so the plant still holds
             the logged state; used for progress and video recording.
 
-    Raises:
-        SimulationError: non-finite state, or pre-alignment that does not finish.
+    Attributes:
+        controller: the law that drives the robot (:func:`make_controller`).
+        n_steps: control steps of ``scenario.duration``.
+        dt_s: control period [s].
     """
-    n = scenario.n_control_steps
-    dt = scenario.control_period_s
-    robot = scenario.robot
-    sensor = PoseSensor(make_sensor_model(scenario), n)
-    controller = make_controller(scenario, law)
-    rows: list[tuple] = []
-    phase = PHASE_PREALIGN if prealign else PHASE_LAW
-    target = heading_window(law, *start_pose(scenario)[:2]).best_heading_rad if prealign else 0.0
-    prealign_turn_max = 2.0 * PREALIGN_WHEEL_SHARE * robot.wheel_speed_limit / robot.wheel_separation
-    prealign_steps = 0
-    wall_start = time.perf_counter()
-    k = 0
 
-    applied = controller.applied if isinstance(controller, RobustLaw) else None
-    robust = isinstance(controller, RobustLaw)
-    course = controller.course if robust and controller.course_compensation else None
+    def __init__(
+        self,
+        scenario: Scenario,
+        law: MobiusLaw,
+        plant: Plant,
+        *,
+        prealign: bool,
+        on_step: Callable[[int, float], None] | None = None,
+    ) -> None:
+        self.n_steps = scenario.n_control_steps
+        self.dt_s = scenario.control_period_s
+        self.controller = make_controller(scenario, law)
+        robot = self._robot = scenario.robot
+        self._law = law
+        self._plant = plant
+        self._on_step = on_step
+        self._sensor = PoseSensor(make_sensor_model(scenario), self.n_steps)
+        self._rows: list[tuple] = []
+        self._phase = PHASE_PREALIGN if prealign else PHASE_LAW
+        self._target = heading_window(law, *start_pose(scenario)[:2]).best_heading_rad if prealign else 0.0
+        self._prealign_turn_max = (
+            2.0 * PREALIGN_WHEEL_SHARE * robot.wheel_speed_limit / robot.wheel_separation
+        )
+        self._prealign_steps = 0
+        self._robust = isinstance(self.controller, RobustLaw)
+        self._applied = self.controller.applied if self._robust else None
+        self._course = (
+            self.controller.course if self._robust and self.controller.course_compensation else None
+        )
+        self._wall_start = time.perf_counter()
 
-    def partial() -> LoopResult:
-        table = np.array(rows[:k], dtype=float).reshape(-1, len(LOG_COLUMNS))
+    @property
+    def step_index(self) -> int:
+        """Control steps taken so far (the index of the next one)."""
+        return len(self._rows)
+
+    @property
+    def done(self) -> bool:
+        """Whether ``scenario.duration`` has been simulated."""
+        return self.step_index >= self.n_steps
+
+    def result(self) -> LoopResult:
+        """The rows logged so far as a :class:`LoopResult`."""
+        table = np.array(self._rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
         return LoopResult(
             {name: table[:, i].copy() for i, name in enumerate(LOG_COLUMNS)},
-            prealign_steps * dt,
-            time.perf_counter() - wall_start,
-            course.tau_slip_s if course is not None else None,
+            self._prealign_steps * self.dt_s,
+            time.perf_counter() - self._wall_start,
+            self._course.tau_slip_s if self._course is not None else None,
         )
 
-    for k in range(n):
+    def step(self) -> tuple:
+        """Measure, command, log and advance the plant by one control period.
+
+        Returns:
+            The logged row, in the order of :data:`LOG_COLUMNS`.
+
+        Raises:
+            SimulationError: non-finite state, pre-alignment that does not finish, or a
+                plant that diverges; ``partial`` holds every row logged so far.
+        """
+        k, dt, robot, plant, controller = (
+            self.step_index,
+            self.dt_s,
+            self._robot,
+            self._plant,
+            self.controller,
+        )
         x, y, heading = plant.pose()
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(heading)):
-            raise SimulationError(f"non-finite robot pose at t = {k * dt:.3f} s", partial())
+            raise SimulationError(f"non-finite robot pose at t = {k * dt:.3f} s", self.result())
         heading = wrap_angle(heading)
-        xm, ym, hm = sensor.measure(k, x, y, heading)
+        xm, ym, hm = self._sensor.measure(k, x, y, heading)
         clamped = False
-        if phase == PHASE_PREALIGN:
+        if self._phase == PHASE_PREALIGN:
             with contextlib.suppress(InfeasibleStartError):  # a noisy measurement at the map's pole
-                target = heading_window(law, xm, ym).best_heading_rad
-            err = wrap_angle(target - hm)
+                self._target = heading_window(self._law, xm, ym).best_heading_rad
+            err = wrap_angle(self._target - hm)
             if abs(err) < PREALIGN_TOL_RAD:
-                phase = PHASE_LAW
+                self._phase = PHASE_LAW
             else:
-                prealign_steps += 1
-                if prealign_steps * dt > PREALIGN_TIMEOUT_S:
+                self._prealign_steps += 1
+                if self._prealign_steps * dt > PREALIGN_TIMEOUT_S:
                     raise SimulationError(
                         f"pre-alignment did not reach the feasible heading in {PREALIGN_TIMEOUT_S:g} s",
-                        partial(),
+                        self.result(),
                     )
-                omega = max(-prealign_turn_max, min(prealign_turn_max, PREALIGN_GAIN_PER_S * err))
+                turn_max = self._prealign_turn_max
+                omega = max(-turn_max, min(turn_max, PREALIGN_GAIN_PER_S * err))
                 command = saturate(0.0, omega, robot.wheel_separation, robot.wheel_speed_limit, "clip")
-        if phase == PHASE_LAW:
-            if robust and controller.speed_feedback:
+        if self._phase == PHASE_LAW:
+            if self._robust and controller.speed_feedback:
                 controller.wheel_speeds(0.5 * sum(plant.wheel_speeds()))
             out = controller.omega(xm, ym, hm)
             omega, clamped = float(out.omega_radps), bool(out.clamped)
             command = saturate(
-                controller.speed_command() if robust else robot.speed,
+                controller.speed_command() if self._robust else robot.speed,
                 omega,
                 robot.wheel_separation,
                 robot.wheel_speed_limit,
                 robot.saturation,
             )
-            if applied is not None:
-                applied(*body_twist(command.v_left_mps, command.v_right_mps, robot.wheel_separation))
+            if self._applied is not None:
+                self._applied(*body_twist(command.v_left_mps, command.v_right_mps, robot.wheel_separation))
         plant.apply(command)
         wl, wr = plant.wheel_speeds()
-        rows.append((
-            k * dt, phase, x, y, heading, xm, ym, hm, omega,
+        row = (
+            k * dt, self._phase, x, y, heading, xm, ym, hm, omega,
             command.v_left_mps, command.v_right_mps, wl, wr,
             command.saturated, clamped,
-        ))  # fmt: skip
-        if on_step is not None:
-            on_step(k, k * dt)
+        )  # fmt: skip
+        self._rows.append(row)
+        if self._on_step is not None:
+            self._on_step(k, k * dt)
         try:
             plant.advance(dt)
         except SimulationError as err:
-            k += 1
-            raise SimulationError(str(err), partial()) from None
-    k = n
-    return partial()
+            raise SimulationError(str(err), self.result()) from None
+        return row
+
+
+def run_loop(
+    scenario: Scenario,
+    law: MobiusLaw,
+    plant: Plant,
+    *,
+    prealign: bool,
+    on_step: Callable[[int, float], None] | None = None,
+) -> LoopResult:
+    """Run the closed loop (:class:`ClosedLoop`) for ``scenario.duration``.
+
+    Args:
+        scenario: validated scenario.
+        law: the Möbius law (see :func:`make_law`), used for pre-alignment.
+        plant: the backend, already at the start pose.
+        prealign: turn in place to a feasible heading first (see :func:`check_start`).
+        on_step: see :class:`ClosedLoop`.
+
+    Raises:
+        SimulationError: non-finite state, or pre-alignment that does not finish.
+    """
+    loop = ClosedLoop(scenario, law, plant, prealign=prealign, on_step=on_step)
+    while not loop.done:
+        loop.step()
+    return loop.result()
