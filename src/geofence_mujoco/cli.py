@@ -1,4 +1,4 @@
-"""``geofence-mujoco``: check a scenario's a-priori figures, run it, compare it, sweep it.
+"""``geofence-mujoco``: check a scenario's a-priori figures, run it, compare it, sweep it, view it.
 
 Exit codes (one table for every command, :mod:`geofence_mujoco.errors`): 0 success; 1 the
 run or check completed but the fence was breached or the start is infeasible; 2 invalid
@@ -29,7 +29,7 @@ from geofence_mujoco.resources import ANNOUNCE_TIME_S, check_run_budget
 from geofence_mujoco.runlog import dumps_json
 from geofence_mujoco.scenario import load_scenario
 
-COMMANDS = ("check", "run", "compare", "sweep")
+COMMANDS = ("check", "run", "compare", "sweep", "view")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -79,6 +79,13 @@ def _parser() -> argparse.ArgumentParser:
         command.add_argument("--video", type=Path, default=None, help="write the MP4 here (any folder)")
         command.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     run.add_argument("--workers", type=int, default=None, help="render processes (default: all cores)")
+    view = sub.add_parser("view", parents=[common], help="watch the closed loop live in MuJoCo's viewer")
+    view.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second (default 1)")
+    view.add_argument(
+        "--screenshot", type=Path, default=None, help="with --duration: run headless, save the last frame"
+    )
+    view.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
+    view.add_argument("--out", default=None, help="also write the run folder of the last run here")
     sub.add_parser(
         "sweep",
         add_help=False,
@@ -88,7 +95,19 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code (never raises)."""
+    """Entry point of the console script; returns the exit code (never raises).
+
+    After MuJoCo's viewer has been open (``view``), the process ends here with the code
+    (:func:`geofence_mujoco.view.exit_now`): a normal interpreter exit would segfault.
+    """
+    code = _main(argv)
+    view = sys.modules.get("geofence_mujoco.view")
+    if view is not None and view.VIEWER_OPENED:
+        view.exit_now(code)
+    return code
+
+
+def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     debug = "--debug" in argv
     source = None
@@ -118,6 +137,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _check(scenario, args.json)
     if args.command == "compare":
         return _compare(args, scenario)
+    if args.command == "view":
+        return _view(args, scenario)
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "must be an integer >= 1")
     _announce(scenario, video=not args.no_video)
@@ -132,17 +153,50 @@ def _dispatch(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=False if args.no_progress else None,
     )
-    s = outcome.summary
+    _print_verdict(outcome.summary, f"-> {outcome.out_dir}")
+    return outcome.exit_code
+
+
+def _print_verdict(s: dict, tail: str) -> None:
+    """The one-line result of a run (and its simulation error on stderr)."""
     verdict = "stayed inside the fence" if s["contained"] else "LEFT THE FENCE"
     print(
         f"{s['scenario']}: {verdict}; min fence margin {s['min_fence_margin_m']:.4f} m, "
         f"final orbit error {s['final_orbit_error_m']:.4f} m, max |E|/delta_T "
         f"{_fmt(s['max_E_over_delta_T'], '.3f')}, saturated {100 * s['saturated_fraction']:.1f} % "
-        f"-> {outcome.out_dir}"
+        f"{tail}"
     )
     if s["status"] != "ok":
         print(one_line(f"simulation error: {s.get('error')}"), file=sys.stderr)
-    return outcome.exit_code
+
+
+def _view(args, scenario) -> int:
+    from geofence_mujoco.view import ViewSession, ViewState, check_screenshot_path, run_viewer
+
+    ViewState(speed=args.speed)  # validates --speed before anything opens
+    if args.screenshot is not None and args.duration is None:
+        raise UsageError("geofence-mujoco view: --screenshot needs --duration (simulated seconds)")
+    if args.duration is not None and not 0.0 < args.duration <= scenario.duration:
+        raise ConfigError("--duration", args.duration, f"must be in (0, duration = {scenario.duration:g}] s")
+    screenshot = check_screenshot_path(args.screenshot) if args.screenshot is not None else None
+    out_dir = check_out_dir(args.out) if args.out is not None else None
+    _announce(scenario, video=False)
+    session = ViewSession(args.scenario, args.overrides)
+    sim = run_viewer(session, speed=args.speed, duration_s=args.duration, screenshot=screenshot)
+    if out_dir is not None:
+        from geofence_mujoco.output import atomic_directory
+        from geofence_mujoco.runner import write_run_folder
+
+        with atomic_directory(out_dir) as staging:
+            write_run_folder(sim, staging)
+    s = sim.summary
+    where = [f"{s['duration_s']:g} s viewed"]
+    if screenshot is not None:
+        where.append(f"screenshot {screenshot}")
+    if out_dir is not None:
+        where.append(f"-> {out_dir}")
+    _print_verdict(s, "(" + ", ".join(where) + ")")
+    return sim.exit_code
 
 
 def _fmt(value: float | None, spec: str) -> str:
