@@ -17,8 +17,9 @@ machine allows, then the last frame. The passive viewer gives no access to its w
 pixels, so the frame is rendered offscreen after the window has closed, from the same
 model, data, camera, trail and overlay text.
 
-Teardown: after the passive viewer has closed, the interpreter segfaults at exit (GLFW's
-atexit teardown); :func:`exit_now` ends the process with the computed exit code instead.
+Teardown: an interpreter that exits while the passive viewer's thread is still tearing its
+window down segfaults. :func:`run_viewer` joins that thread after closing the viewer, and
+the command ends with :func:`exit_now` (``os._exit`` with the computed code) as well.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ import math
 import os
 import queue
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -413,14 +415,17 @@ def check_display() -> None:
 VIEWER_OPENED = False
 """Set once the passive viewer has been launched in this process (see :func:`exit_now`)."""
 
+VIEWER_JOIN_TIMEOUT_S = 10.0
+"""Longest wait for the viewer's thread to finish after ``close`` [s]."""
+
 
 def exit_now(code: int) -> None:
     """End the process with ``code`` after flushing, skipping the interpreter's teardown.
 
-    Measured here (mujoco 4.0.1, Xvfb, Mesa): after the passive viewer has closed, a normal
-    interpreter exit segfaults (exit status 139 instead of the computed code); ``os._exit``
-    after flushing returns the computed code.
-    """
+    Measured here (mujoco 4.0.1, Xvfb, Mesa llvmpipe): a script that exits right after
+    ``viewer.close()`` ends with status 139 (segfault) instead of its code (2 runs of 2); with
+    the viewer's thread joined first it returns its code (4 of 4), and so with ``os._exit``
+    after flushing (2 of 2)."""
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
@@ -555,9 +560,11 @@ def run_viewer(
     state = ViewState(session.law_name, speed)
     keys: queue.SimpleQueue[int] = queue.SimpleQueue()
     VIEWER_OPENED = True
+    before = set(threading.enumerate())
     viewer = mujoco.viewer.launch_passive(
         session.model, session.data, key_callback=keys.put, show_left_ui=False, show_right_ui=False
     )
+    viewer_threads = set(threading.enumerate()) - before
     _place_camera(viewer.cam, session.scenario)
     width_m = _trail_width_m(session.scenario)
     drawn = 0
@@ -604,6 +611,8 @@ def run_viewer(
         camera, option = _copy_camera(viewer.cam), _copy_option(viewer.opt)
     finally:
         viewer.close()
+        for thread in viewer_threads:
+            thread.join(VIEWER_JOIN_TIMEOUT_S)
     if screenshot is not None:
         _render_screenshot(session, camera, option, texts, screenshot)
     return session.finish()
