@@ -257,3 +257,14 @@ def test_view_under_xvfb_saves_a_screenshot_with_the_fence(tmp_path):
     assert fence.sum() > 1000
     summary = json.loads((out / "summary.json").read_text())
     assert summary["exit_code"] == 0 and summary["duration_s"] == pytest.approx(3.0)
+
+
+def test_a_law_switch_to_an_infeasible_start_changes_nothing():
+    from geofence_mujoco.errors import InfeasibleStartError
+
+    overrides = ["duration=5", "controller.law=baseline", "robot.start.heading_deg=60"]
+    session = ViewSession(EXPERIMENT, overrides)
+    session.step(50)
+    with pytest.raises(InfeasibleStartError):
+        session.restart("mobius")
+    assert session.law_name == "baseline" and session.loop.step_index == 50 and session.running

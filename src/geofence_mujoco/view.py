@@ -217,12 +217,8 @@ class ViewSession:
                 "view shows the MuJoCo arena: use backend: physics (--set backend=physics), or "
                 "'geofence-mujoco run' for a video of the kinematic backend",
             )
-        self.law_name = base.controller.law
         self.data = None
-        self.error: str | None = None
-        self.pushes_s: list[float] = []
-        self._push_until_s = -math.inf
-        self.restart(self.law_name)
+        self.restart(base.controller.law)
 
     @property
     def scenario(self) -> Scenario:
@@ -253,8 +249,11 @@ class ViewSession:
         self.law_name, self.setup, self.law, self.plant = law, setup, law_obj, plant
         self._body = self.model.body(_robot_body()).id
         self.loop = ClosedLoop(scenario, law_obj, plant, prealign=prealign, on_step=self._apply_push)
-        self.error = None
-        self.pushes_s = []
+        self.error: str | None = None
+        """What stopped the loop (a simulation error), shown in the overlay."""
+        self.notice = ""
+        """A message that does not stop the loop (a refused law switch), shown in the overlay."""
+        self.pushes_s: list[float] = []
         self._push_until_s = -math.inf
         self.last_row: dict[str, float] | None = None
         x, y, _ = plant.pose()
@@ -319,12 +318,12 @@ class ViewSession:
         return hud_title(self.scenario)
 
     def status_note(self) -> str:
-        """The overlay's last line: an error, the end of the scenario, or nothing."""
+        """The overlay's last line: an error, the end of the scenario, a notice, or nothing."""
         if self.error:
             return one_line(f"simulation error: {self.error}", 120)
         if self.loop.done:
             return f"end of the scenario ({self.scenario.duration:g} s): R restarts"
-        return ""
+        return self.notice
 
     def finish(self):
         """The current run as a :class:`~geofence_mujoco.runner.Simulation` (log, summary, exit code)."""
@@ -587,7 +586,7 @@ def run_viewer(
                         drawn, budget_s = 0, 0.0
                     except InfeasibleStartError as err:
                         state = dataclasses.replace(state, law=session.law_name)
-                        session.error = f"{state.law} kept: {err}"
+                        session.notice = one_line(f"{session.law_name} law kept: {err}", 120)
             now = clock()
             if screenshot is not None:
                 count = headless_steps
