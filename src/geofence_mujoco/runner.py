@@ -29,7 +29,16 @@ from geofence_mujoco.runlog import (
     write_json,
 )
 from geofence_mujoco.scenario import Scenario
-from geofence_mujoco.simulation import Plant, check_start, make_law, robust_setup, run_loop, start_pose
+from geofence_mujoco.simulation import (
+    LoopResult,
+    Plant,
+    RobustSetup,
+    check_start,
+    make_law,
+    robust_setup,
+    run_loop,
+    start_pose,
+)
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
 
@@ -100,29 +109,54 @@ def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool 
         rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
         recorder = QposRecorder(plant, rows)
     on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, progress), recorder)
-    status, message = "ok", None
+    message = None
     try:
         loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step)
     except SimulationError as err:
         if err.partial is None or len(err.partial.columns["t"]) == 0:
             raise
-        loop, status, message = err.partial, "simulation_error", str(err)
-    cols = derive_columns(scenario, law, loop)
+        loop, message = err.partial, str(err)
+    qpos = recorder.frames() if recorder is not None else None
     warnings = list(getattr(plant, "warnings", []))
+    return finish_simulation(scenario, law, setup, loop, warnings, message, qpos_frames=qpos)
+
+
+def finish_simulation(
+    scenario: Scenario,
+    law: MobiusLaw,
+    setup: RobustSetup,
+    loop: LoopResult,
+    warnings: list[str],
+    error: str | None,
+    *,
+    qpos_frames: np.ndarray | None = None,
+    extra: dict[str, Any] | None = None,
+) -> Simulation:
+    """Derived columns, summary and exit code of a finished (or failed) loop.
+
+    Args:
+        error: the simulation error that ended the loop early, or None.
+        extra: more summary keys (the viewer adds its pushes).
+    """
+    cols = derive_columns(scenario, law, loop)
+    status = "ok" if error is None else "simulation_error"
     robust = {**setup.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
     summary = summarize(
-        scenario, law, loop, cols, extra={"robust": robust, "status": status, "warnings": warnings}
+        scenario,
+        law,
+        loop,
+        cols,
+        extra={"robust": robust, "status": status, "warnings": warnings, **(extra or {})},
     )
-    if message:
-        summary["error"] = message
+    if error is not None:
+        summary["error"] = error
     exit_code = EXIT_OK
     if status != "ok":
         exit_code = EXIT_SIMULATION_ERROR
     elif not summary["contained"]:
         exit_code = EXIT_BREACH_OR_INFEASIBLE
     summary["exit_code"] = exit_code
-    qpos = recorder.frames() if recorder is not None else None
-    return Simulation(scenario, law, cols, summary, qpos, exit_code)
+    return Simulation(scenario, law, cols, summary, qpos_frames, exit_code)
 
 
 def write_run_folder(sim: Simulation, staging: Path, *, write_plots: bool = True) -> None:

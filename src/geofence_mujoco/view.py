@@ -39,9 +39,6 @@ from pathlib import Path
 import numpy as np
 
 from geofence_mujoco.errors import (
-    EXIT_BREACH_OR_INFEASIBLE,
-    EXIT_OK,
-    EXIT_SIMULATION_ERROR,
     ConfigError,
     InfeasibleStartError,
     OutputError,
@@ -327,35 +324,21 @@ class ViewSession:
 
     def finish(self):
         """The current run as a :class:`~geofence_mujoco.runner.Simulation` (log, summary, exit code)."""
-        from geofence_mujoco.runlog import derive_columns, summarize
-        from geofence_mujoco.runner import Simulation
+        from geofence_mujoco.runner import finish_simulation
 
         loop = self.loop.result()
         if len(loop.columns["t"]) == 0:
             raise SimulationError("the viewer closed before the first control step")
-        cols = derive_columns(self.scenario, self.law, loop)
-        status = "simulation_error" if self.error else "ok"
-        robust = {**self.setup.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
-        extra = {
-            "robust": robust,
-            "status": status,
-            "warnings": list(self.plant.warnings),
-            "view": {
-                "pushes_s": self.pushes_s,
-                "push_force_n": PUSH_FORCE_N,
-                "push_duration_s": PUSH_DURATION_S,
-            },
-        }
-        summary = summarize(self.scenario, self.law, loop, cols, extra=extra)
-        if self.error:
-            summary["error"] = self.error
-        exit_code = EXIT_OK
-        if status != "ok":
-            exit_code = EXIT_SIMULATION_ERROR
-        elif not summary["contained"]:
-            exit_code = EXIT_BREACH_OR_INFEASIBLE
-        summary["exit_code"] = exit_code
-        return Simulation(self.scenario, self.law, cols, summary, None, exit_code)
+        view = {"pushes_s": self.pushes_s, "push_force_n": PUSH_FORCE_N, "push_duration_s": PUSH_DURATION_S}
+        return finish_simulation(
+            self.scenario,
+            self.law,
+            self.setup,
+            loop,
+            list(self.plant.warnings),
+            self.error,
+            extra={"view": view},
+        )
 
 
 def _robot_body() -> str:
