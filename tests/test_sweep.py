@@ -134,18 +134,24 @@ def test_dask_executor_gives_the_same_rows_as_local(small, tmp_path):
 # --- resume -------------------------------------------------------------------------------
 
 
-def test_interrupted_sweep_resumes_without_redoing_finished_runs(small, tmp_path):
-    _, plan, rows = small
-    out = tmp_path / "resume"
-    first: list[int] = []
+def interrupt_after(plan, out, n: int) -> list[int]:
+    """Run ``plan`` into ``out`` and stop it like Ctrl-C after ``n`` executed runs."""
+    seen: list[int] = []
 
-    def stop_after_four(row):
-        first.append(row["run"])
-        if len(first) == 4:
+    def stop(row):
+        seen.append(row["run"])
+        if len(seen) == n:
             raise KeyboardInterrupt
 
     with pytest.raises(SweepInterruptedError):
-        run_sweep(plan, out, LocalExecutor(1), progress=False, on_row=stop_after_four)
+        run_sweep(plan, out, LocalExecutor(1), progress=False, on_row=stop)
+    return seen
+
+
+def test_interrupted_sweep_resumes_without_redoing_finished_runs(small, tmp_path):
+    _, plan, rows = small
+    out = tmp_path / "resume"
+    first = interrupt_after(plan, out, 4)
     assert ResultStore(out).done() == set(first) | {r.index for r in plan.runs if r.infeasible}
     assert not (out / "report.md").exists()
 
@@ -167,15 +173,7 @@ def test_report_only_reports_what_an_interrupted_sweep_saved(small, tmp_path, ca
     args = [str(path), "--out", str(out), "--no-progress", "--report-only"]
     assert command.main(args) == 2
     assert "holds no saved runs" in capsys.readouterr().err
-    seen: list[int] = []
-
-    def stop_after_three(row):
-        seen.append(row["run"])
-        if len(seen) == 3:
-            raise KeyboardInterrupt
-
-    with pytest.raises(SweepInterruptedError):
-        run_sweep(plan, out, LocalExecutor(1), progress=False, on_row=stop_after_three)
+    interrupt_after(plan, out, 3)
     saved = ResultStore(out).done()
     assert command.main(args) == 0
     report = json.loads((out / "report.json").read_text())
