@@ -280,3 +280,20 @@ def test_start_outside_the_robust_window_is_refused_with_exit_1(tmp_path, capsys
     assert "robust barrier" in err and err.count("\n") == 1
     assert not (tmp_path / "r").exists()
     assert main([*args, "--set", "controller.robust.enabled=false"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("off", "crosses"),
+    [((), False), (("speed_feedback",), True), (("speed_ramp",), True)],
+    ids=["full layer", "no speed feedback", "no speed ramp"],
+)
+def test_launch_from_rest_at_the_window_edge_needs_speed_feedback_and_ramp(off, crosses):
+    """From rest both wheel servos sit at their torque limit, so the robot cannot turn at first;
+    a start at the robust window's edge then crosses delta_T unless both parts are on."""
+    base = load_scenario(EXPERIMENT)
+    window = heading_window(make_law(base), base.robot.start.x, base.robot.start.y)
+    ((low, _),) = window.intervals_deg()
+    overrides = [f"robot.start.heading_deg={low + 0.05}", "duration=3"]
+    overrides += [f"controller.robust.{part}=false" for part in off]
+    s = run_scenario(load_scenario(EXPERIMENT, overrides), None, progress=False).summary
+    assert (s["max_E_over_delta_T"] >= 1.0) is crosses, s["max_E_over_delta_T"]

@@ -1,10 +1,11 @@
 """The robust layer: the Möbius law made to keep its promise in a sampled, slipping, lagging loop.
 
 Pure numpy. The paper proves |E| < delta_T for the continuous-time ideal unicycle. The
-physical loop differs from it in four measured ways (README, "Containment in the physical
-loop"): the tyres slip sideways in proportion to the turn rate (course = heading - 9.5 ms x
-omega on the Khepera model), the turn rate answers a command with a lightly damped lag, the
-command is held for a control period, and the pose is measured with noise and latency. The
+physical loop differs from it in measured ways (README, "Containment in the physical loop"):
+the tyres slip sideways in proportion to the turn rate (course = heading + tau_slip x omega),
+the turn rate answers a command with a lightly damped lag, the drive cannot turn while it
+accelerates at its torque limit, the command is held for a control period, and the pose is
+measured with noise and latency. The
 layer has one part per cause, each on by default and each named in ``summary.json``:
 
 * **Gain cap** (``max_gain``). Along the law, d|E|^2/dt = -2 g <E, e^{i gamma}>^2 with the
@@ -19,12 +20,12 @@ layer has one part per cause, each on by default and each named in ``summary.jso
   heading + beta.
 * **Speed feedback** (``speed_feedback``). The law's |rho_dot| and chi_dot assume the robot
   moves at v. From rest, or with a saturated or slipping wheel, it does not, and the surplus
-  term pushes E along -e^{i gamma}, across the barrier (measured: |E| = 1.08 delta_T within a
-  second of a start from rest near the window's edge). The law is evaluated at the speed the
-  wheel encoders report.
+  term pushes E along -e^{i gamma}, across the barrier from a start at rest at the window's
+  edge (``test_launch_from_rest_at_the_window_edge_needs_speed_feedback_and_ramp``). The law
+  is evaluated at the speed the wheel encoders report.
 * **Speed ramp** (``speed_ramp``). From rest both wheel servos accelerate at their torque
   limit, so no torque is left for the difference that turns the robot: it drives straight
-  for the first 0.18 s whatever the law asks (measured). The forward-speed command rises at
+  at first whatever the law asks (``scripts/plant_identification.py``). The forward-speed command rises at
   :data:`RAMP_ACCEL_SHARE` of the drive's acceleration limit instead, keeping the rest for
   turning.
 * **Latency and hold compensation** (``latency_compensation``). The measured pose is carried
