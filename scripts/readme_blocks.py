@@ -39,12 +39,23 @@ DIAGNOSIS_VARIANTS = {
     "physics+course": "law fed the estimated course (sideslip)",
     "physics+robust": "the whole robust layer (default)",
 }
-CONTAINMENT_REPORTS = (
-    ("sweeps/results/containment/report.json", ["law", "controller.kappa"]),
-    ("sweeps/results/containment/report.json", ["law", "robot.speed"]),
-    ("sweeps/results/containment/report.json", ["law", "noise"]),
-    ("sweeps/results/containment_long/report.json", ["law"]),
+MAIN, PAPER, LONG = (
+    "sweeps/results/containment/report.json",
+    "sweeps/results/containment_paper/report.json",
+    "sweeps/results/containment_long/report.json",
 )
+CONTAINMENT_REPORTS = (
+    # (report, group, only these labels, label prefix)
+    (MAIN, ["law", "controller.kappa"], {"law": "robust"}, ""),
+    (PAPER, ["controller.kappa"], {}, "law paper, "),
+    (MAIN, ["law", "robot.speed"], {"law": "robust"}, ""),
+    (PAPER, ["robot.speed"], {}, "law paper, "),
+    (MAIN, ["law", "noise"], {"law": "robust"}, ""),
+    (PAPER, ["noise"], {}, "law paper, "),
+    (LONG, ["law"], {}, ""),
+)
+"""The README's containment rows. The main sweep was stopped after its robust half (its
+report says ``complete: false``); the paper's law comes from its paired subset sweep."""
 
 
 def _cli(args: list[str], cwd: Path) -> str:
@@ -131,14 +142,16 @@ def containment() -> str:
         "residual median / p95 [cm] | median conv. [s] | never conv. |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for path, by in CONTAINMENT_REPORTS:
+    for path, by, only, prefix in CONTAINMENT_REPORTS:
         file = REPO / path
         if not file.exists():
             continue
         report = json.loads(file.read_text())
         group = next(g for g in report["groups"] if g["by"] == by)
         for row in group["rows"]:
-            label = ", ".join(f"{k.split('.')[-1]} {v}" for k, v in row["group"].items())
+            if any(row["group"].get(k) != v for k, v in only.items()):
+                continue
+            label = prefix + ", ".join(f"{k.split('.')[-1]} {v}" for k, v in row["group"].items())
             n = row["n_samples"]
             accepted = n - row["n_infeasible"]
             res = row.get("final_orbit_error_median_m"), row.get("final_orbit_error_p95_m")
