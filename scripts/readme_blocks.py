@@ -6,7 +6,7 @@ Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in REA
   ``scenarios/khepera_experiment.yaml`` (run now, in-process);
 * ``plant``: ``reports/plant_identification.json`` (``scripts/plant_identification.py``);
 * ``diagnosis``: ``reports/containment_diagnosis.json`` (``scripts/diagnose_containment.py``);
-* ``containment``: the sweep reports under ``sweeps/results/containment*/``.
+* ``containment``, ``paired``: the sweep reports and results under ``sweeps/results/containment*/``.
 
     python scripts/readme_blocks.py           # rewrite README.md
     python scripts/readme_blocks.py --check   # exit 1 if README.md is stale (a test runs this)
@@ -167,12 +167,37 @@ def containment() -> str:
     return "\n".join(lines)
 
 
+def paired() -> str:
+    """The paper's law on the starts the robust layer accepts and on those it refuses."""
+    import pyarrow.parquet as pq
+
+    def rows(report: str) -> list[dict]:
+        return pq.read_table(REPO / Path(report).with_name("results.parquet")).to_pylist()
+
+    def key(r: dict) -> tuple:
+        return r["controller.kappa"], r["robot.speed"], r["sensors.position_noise_std"], r["sample"]
+
+    robust = {key(r): r for r in rows(MAIN) if r.get("controller.robust.enabled")}
+    counts = {True: [0, 0], False: [0, 0]}
+    for r in rows(PAPER):
+        refused = robust[key(r)]["outcome"] == "infeasible"
+        counts[refused][0] += 1
+        counts[refused][1] += r["outcome"] == "breach"
+    (n_acc, b_acc), (n_ref, b_ref) = counts[False], counts[True]
+    return (
+        f"On the {n_acc + n_ref} paired starts of `containment_paper`, the paper's law breached "
+        f"{b_acc} of the {n_acc} starts the robust layer accepts ({100 * b_acc / n_acc:.1f} %) and "
+        f"{b_ref} of the {n_ref} it refuses ({100 * b_ref / n_ref:.1f} %)."
+    )
+
+
 BLOCKS = {
     "check-example": check_example,
     "run-example": run_example,
     "plant": plant,
     "diagnosis": diagnosis,
     "containment": containment,
+    "paired": paired,
 }
 
 
