@@ -11,7 +11,6 @@ robot:
   speed: 0.5
   wheel_speed_limit: 0.814
   saturation: clip
-  prealign: true            # -30 deg lies outside the robust window under this noise (see check)
 controller:
   kappa: 0.02
   root: small
