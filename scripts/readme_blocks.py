@@ -39,23 +39,15 @@ DIAGNOSIS_VARIANTS = {
     "physics+course": "law fed the estimated course (sideslip)",
     "physics+robust": "the whole robust layer (default)",
 }
-MAIN, PAPER, LONG = (
-    "sweeps/results/containment/report.json",
-    "sweeps/results/containment_paper/report.json",
-    "sweeps/results/containment_long/report.json",
-)
+MAIN, LONG = "sweeps/results/containment/report.json", "sweeps/results/containment_long/report.json"
 CONTAINMENT_REPORTS = (
     # (report, group, only these labels, label prefix)
-    (MAIN, ["law", "controller.kappa"], {"law": "robust"}, ""),
-    (PAPER, ["controller.kappa"], {}, "law paper, "),
-    (MAIN, ["law", "robot.speed"], {"law": "robust"}, ""),
-    (PAPER, ["robot.speed"], {}, "law paper, "),
-    (MAIN, ["law", "noise"], {"law": "robust"}, ""),
-    (PAPER, ["noise"], {}, "law paper, "),
+    (MAIN, ["law", "controller.kappa"], {}, ""),
+    (MAIN, ["law", "robot.speed"], {}, ""),
+    (MAIN, ["law", "noise"], {}, ""),
     (LONG, ["law"], {}, ""),
 )
-"""The README's containment rows. The main sweep was stopped after its robust half (its
-report says ``complete: false``); the paper's law comes from its paired subset sweep."""
+"""The README's containment rows."""
 
 
 def _cli(args: list[str], cwd: Path) -> str:
@@ -177,15 +169,16 @@ def paired() -> str:
     def key(r: dict) -> tuple:
         return r["controller.kappa"], r["robot.speed"], r["sensors.position_noise_std"], r["sample"]
 
-    robust = {key(r): r for r in rows(MAIN) if r.get("controller.robust.enabled")}
+    main = rows(MAIN)
+    robust = {key(r): r for r in main if r["law"] == "robust"}
     counts = {True: [0, 0], False: [0, 0]}
-    for r in rows(PAPER):
+    for r in (r for r in main if r["law"] == "paper"):
         refused = robust[key(r)]["outcome"] == "infeasible"
         counts[refused][0] += 1
         counts[refused][1] += r["outcome"] == "breach"
     (n_acc, b_acc), (n_ref, b_ref) = counts[False], counts[True]
     return (
-        f"On the {n_acc + n_ref} paired starts of `containment_paper`, the paper's law breached "
+        f"On the {n_acc + n_ref} paired starts of `containment`, the paper's law breached "
         f"{b_acc} of the {n_acc} starts the robust layer accepts ({100 * b_acc / n_acc:.1f} %) and "
         f"{b_ref} of the {n_ref} it refuses ({100 * b_ref / n_ref:.1f} %)."
     )
