@@ -7,7 +7,7 @@ version: 1
 name: containment_long
 base: ../scenarios/khepera_experiment.yaml
 seed: 20261215
-samples: 60
+samples: 400
 paired: true
 set:
   duration: 300.0
