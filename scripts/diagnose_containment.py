@@ -37,7 +37,7 @@ from geofence_mujoco.kinematic import UnicyclePlant, arc
 from geofence_mujoco.physics.arena import ARENA_NAMES
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.simulation import check_start, make_law, run_loop, start_pose
+from geofence_mujoco.simulation import ROBUST_PARTS, check_start, make_law, run_loop, start_pose
 from geofence_mujoco.wheels import body_twist
 
 REPO = Path(__file__).resolve().parents[1]
@@ -99,9 +99,7 @@ def scenario_for(variant: str, kappa: float, speed: float, duration: float):
     if variant == "physics+robust":
         pass
     elif variant in robust:
-        parts = ("gain_cap", "course_compensation", "speed_feedback", "speed_ramp",
-                 "latency_compensation", "sampled_margin")  # fmt: skip
-        sets += [f"controller.robust.{p}={'true' if p == robust[variant] else 'false'}" for p in parts]
+        sets += [f"controller.robust.{p}={'true' if p == robust[variant] else 'false'}" for p in ROBUST_PARTS]
     else:
         sets.append("controller.robust.enabled=false")
     if variant.startswith("kinematic"):

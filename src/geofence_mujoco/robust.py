@@ -220,7 +220,10 @@ class RobustLaw:
         self._measured_speed_mps = self.law.speed_mps
 
     def wheel_speeds(self, speed_mps: float) -> None:
-        """The forward speed the wheel encoders report before this step's command [m/s]."""
+        """The forward speed the wheel encoders report before this step's command [m/s].
+
+        The speed ramp starts from it, and with ``speed_feedback`` the law is evaluated at it.
+        """
         self._measured_speed_mps = speed_mps
 
     def speed_command(self) -> float:

@@ -442,7 +442,7 @@ class ClosedLoop:
                 omega = max(-turn_max, min(turn_max, PREALIGN_GAIN_PER_S * err))
                 command = saturate(0.0, omega, robot.wheel_separation, robot.wheel_speed_limit, "clip")
         if self._phase == PHASE_LAW:
-            if self._robust and controller.speed_feedback:
+            if self._robust:
                 controller.wheel_speeds(0.5 * sum(plant.wheel_speeds()))
             out = controller.omega(xm, ym, hm)
             omega, clamped = float(out.omega_radps), bool(out.clamped)
