@@ -35,7 +35,24 @@ if ! command -v xvfb-run >/dev/null || [ -n "$missing_viewer_lib" ]; then
 fi
 
 PYTHON="${PYTHON:-python3}"
+LOCK=requirements/lock-py311.txt
+py_minor=$("$PYTHON" -c 'import sys; print(f"{sys.version_info[0]}.{sys.version_info[1]}")')
+echo "setup: [1/3] virtual environment .venv ($PYTHON, Python $py_minor)"
 "$PYTHON" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
-echo "setup: done (.venv/bin/geofence-mujoco)"
+if [ "$py_minor" = "3.11" ] && [ "${GEOFENCE_UNLOCKED:-0}" != "1" ]; then
+  # The lock holds the exact versions (with hashes) the README's and the reports' numbers were made with.
+  echo "setup: [2/3] the locked dependencies ($LOCK, $(grep -c '^[a-z0-9]' "$LOCK") packages; a few minutes on a fresh machine)"
+  .venv/bin/python -m pip install --progress-bar off --require-hashes -r "$LOCK" \
+    | grep --line-buffered -E '^(Collecting|Successfully installed)' | sed -u 's/^/setup:   /' || true
+  deps="--no-deps"
+else
+  echo "setup: [2/3] no lock for Python $py_minor (or GEOFENCE_UNLOCKED=1): newest versions pyproject.toml allows;" \
+    "generated numbers may differ in the last digits" >&2
+  deps=""
+fi
+echo "setup: [3/3] the project (editable) and its console script"
+# shellcheck disable=SC2086
+.venv/bin/python -m pip install -q $deps -e ".[test]"
+.venv/bin/python -m pip check >/dev/null || { echo "setup: pip check failed" >&2; .venv/bin/python -m pip check; exit 1; }
+.venv/bin/python -c 'import mujoco, numpy; print(f"setup: done (.venv/bin/geofence-mujoco; mujoco {mujoco.__version__}, numpy {numpy.__version__})")'

@@ -18,13 +18,15 @@ place only when it is complete. The tool recognises its own folders by a marker 
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import json
 import os
 import re
 import shutil
 import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from geofence_mujoco.errors import OutputError
@@ -243,3 +245,54 @@ def atomic_directory(target: Path, flag: str = "--out") -> Iterator[Path]:
         raise unwritable(flag, target, err) from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def lock_path(target: Path) -> Path:
+    """The lock file that guards ``target``: beside it, so it outlives an atomic swap of ``target``."""
+    target = Path(target)
+    return target.parent / f".{target.name}.{TOOL}-lock"
+
+
+@contextmanager
+def folder_lock(lock_file: Path, flag: str, shown: object) -> Iterator[None]:
+    """Hold an exclusive, non-blocking lock on ``lock_file`` for the block; refuse a second holder.
+
+    Two processes writing one output folder would overwrite each other's files, so the second
+    is refused at once with one line. The lock is ``fcntl.flock`` on a small file this tool
+    creates and removes; the kernel drops it when the process dies, so a killed run never
+    leaves a folder locked. The file is unlinked on release while still held, and an acquirer
+    checks that the file it locked is still the one at ``lock_file`` (else it retries), so a
+    release racing an acquire never lets two holders in.
+
+    Raises:
+        OutputError: another process holds the lock, or the lock file cannot be created.
+    """
+    lock_file = Path(lock_file)
+    while True:
+        try:
+            fd = os.open(lock_file, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o644)
+        except OSError as err:
+            raise unwritable(flag, shown, err) from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            os.close(fd)
+            if err.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise OutputError(
+                    flag, str(shown), "is being written by another geofence-mujoco process; wait for it"
+                ) from None
+            raise unwritable(flag, shown, err) from None
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(lock_file, follow_symlinks=False))
+        except OSError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        with suppress(OSError):
+            os.unlink(lock_file)
+        os.close(fd)
