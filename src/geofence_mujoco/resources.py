@@ -9,6 +9,7 @@ physics runs of ``khepera_experiment``; the video benchmark) and err on the safe
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from geofence_mujoco.errors import ConfigError
@@ -30,6 +31,10 @@ MAX_RUN_TIME_S = 3600.0
 """Largest estimated wall time of one run [s]."""
 ANNOUNCE_TIME_S = 60.0
 """Runs estimated to take longer than this are announced before they start [s]."""
+WORKERS_PER_CORE = 4
+"""Most worker processes per CPU core that ``--workers`` may ask for [-]. Each render or sweep
+worker is a whole process (a MuJoCo model, for render workers an EGL context, about 180 MB);
+past a few per core they only add memory and start-up time."""
 
 
 @dataclass(frozen=True)
@@ -105,3 +110,26 @@ def check_run_budget(scenario: Scenario, *, video: bool) -> RunEstimate:
             f"{est.video_frames} frames); reduce {drivers}",
         )
     return est
+
+
+def max_workers() -> int:
+    """The largest ``--workers`` accepted on this machine: :data:`WORKERS_PER_CORE` per core."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(workers: int | None, flag: str = "--workers") -> int | None:
+    """``workers`` if it is None (the command's default) or an integer in [1, :func:`max_workers`].
+
+    Raises:
+        ConfigError: not an integer, below 1, or above the cap; the message names the cap.
+    """
+    if workers is None:
+        return None
+    top = max_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= top:
+        raise ConfigError(
+            flag,
+            workers,
+            f"must be an integer from 1 to {top} ({WORKERS_PER_CORE} per CPU core on this machine)",
+        )
+    return workers
