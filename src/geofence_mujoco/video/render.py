@@ -487,5 +487,11 @@ class SceneRenderer:
             self._gl = None
 
     def __del__(self) -> None:
-        with contextlib.suppress(Exception):
+        # Runs late, maybe during interpreter shutdown when module globals are already None:
+        # a closed renderer touches nothing, and an open one is freed with builtins only.
+        if getattr(self, "_context", None) is None and getattr(self, "_gl", None) is None:
+            return
+        try:  # noqa: SIM105 (contextlib may be gone at shutdown)
             self.close()
+        except Exception:
+            pass
