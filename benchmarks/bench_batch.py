@@ -24,6 +24,7 @@ import platform
 import time
 from pathlib import Path
 
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask
 from geofence_mujoco.sweep.executors import BatchExecutor, LocalExecutor
 from geofence_mujoco.sweep.plan import plan_sweep
@@ -96,6 +97,7 @@ def main() -> None:
     worst = worst_difference(local_rows, batch_rows)
     n_steps = plan.runs[0].scenario.n_control_steps
     result = {
+        "versions": versions(),
         "benchmark": "bench_batch",
         "sweep": str(SWEEP.relative_to(REPO)),
         "overrides": overrides,

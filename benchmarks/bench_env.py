@@ -25,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from geofence_mujoco.envs import GeofenceEnv, GeofenceShield
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.runner import make_plant
 
 REPO = Path(__file__).resolve().parents[1]
@@ -74,6 +75,7 @@ def main() -> None:
         shield.append(time_env(shielded, args.steps, omega))
     ratio = min(stepped) / min(bare)
     result = {
+        "versions": versions(),
         "scenario": env.scenario.name,
         "steps": args.steps,
         "repeats": args.repeats,

@@ -30,6 +30,7 @@ from dm_control import mjcf
 from geofence_mujoco.paths import SCENE_FILE, models_dir
 from geofence_mujoco.physics.arena import RING_HEIGHT_M, add_box_ring, build_arena, ring_boxes, ring_width_m
 from geofence_mujoco.physics.backend import PhysicsPlant, arena_spec
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.scenario import load_scenario
 from geofence_mujoco.wheels import wheel_speeds
 
@@ -96,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             best[name] = max(best[name], _rate(models[name], datas[name], args.steps))
     ratio = best["arena"] / best["scene"]
     result = {
+        "versions": versions(),
         "scenario": scenario.name,
         "preset": robot.preset,
         "steps": args.steps,

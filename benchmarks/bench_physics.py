@@ -22,6 +22,7 @@ from pathlib import Path
 import mujoco
 
 from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.runlog import write_csv
 from geofence_mujoco.runner import finish_simulation
 from geofence_mujoco.scenario import load_scenario
@@ -91,6 +92,7 @@ def main() -> None:
     print(f"ratio full / bare   {min(full) / min(bare):.2f}  (target <= 2.0)")
     print(f"  (vs straight       {min(full) / min(straight):.2f})")
     result = {
+        "versions": versions(),
         "scenario": scenario.name,
         "duration_s": scenario.duration,
         "repeats": args.repeats,

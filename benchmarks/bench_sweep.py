@@ -32,6 +32,7 @@ from pathlib import Path
 
 import yaml
 
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.runner import run_scenario
 from geofence_mujoco.sweep.driver import run_sweep
 from geofence_mujoco.sweep.executors import LocalExecutor
@@ -189,6 +190,7 @@ def main() -> None:
     for label, seconds in parts.items():
         print(f"  profile: {label:<48}{1e3 * seconds:8.1f} ms per run")
     result = {
+        "versions": versions(),
         "benchmark": "bench_sweep",
         "machine": f"{os.cpu_count()} cores",
         "runs": n,

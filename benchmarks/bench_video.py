@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from geofence_mujoco.provenance import versions
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 REPO = Path(__file__).resolve().parents[1]
@@ -163,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"without the background cache: b'/a = {b2 / a:.2f}   c'/a = {c2 / a:.2f}")
     print("file sizes [bytes]: " + ", ".join(f"{k} {v}" for k, v in sorted(sizes.items())))
     result = {
+        "versions": versions(),
         "scenario": scenario.name,
         "frames": n,
         "size": f"{video.width}x{video.height} @ {video.fps:g} fps",

@@ -36,6 +36,7 @@ import numpy as np
 from geofence_mujoco.kinematic import UnicyclePlant, arc
 from geofence_mujoco.physics.arena import ARENA_NAMES
 from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.scenario import load_scenario
 from geofence_mujoco.simulation import ROBUST_PARTS, check_start, make_law, run_loop, start_pose
 from geofence_mujoco.wheels import body_twist
@@ -176,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     report = {
+        "versions": versions(),
         "description": "scripts/diagnose_containment.py: paper law unless a variant says +robust",
         "duration_s": args.duration,
         "geometry": "scenarios/khepera_experiment.yaml, its start, scale saturation, no noise",

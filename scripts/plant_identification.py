@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 
 from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.robots import PRESET_NAMES, PRESETS
 from geofence_mujoco.scenario import load_scenario
 from geofence_mujoco.wheels import WheelCommand, wheel_speeds
@@ -173,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     presets = args.preset or list(PRESET_NAMES)
     reports = {p: identify(p) for p in presets}
-    report = {**reports.get("khepera4", {}), "presets": reports}
+    report = {**reports.get("khepera4", {}), "presets": reports, "versions": versions()}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     print(

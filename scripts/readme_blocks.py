@@ -12,16 +12,20 @@ Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in REA
 * ``presets``: the robot presets (``robots.PRESETS``) with their measured plant figures
   (``reports/plant_identification.json``, key ``presets``);
 * ``lean-step``: ``benchmarks/results/lean_step.json`` (``benchmarks/bench_lean_step.py``);
-* ``api-example``: ``examples/api_example.py`` and what it prints (run now).
+* ``api-example``: ``examples/api_example.py`` and what it prints (run now);
+* ``provenance``: the versions the run-now blocks are made with (this environment) and those
+  each committed report records (:mod:`geofence_mujoco.provenance`).
 
     python scripts/readme_blocks.py           # rewrite README.md
     python scripts/readme_blocks.py --check   # exit 1 if README.md is stale (a test runs this)
+    python scripts/readme_blocks.py --diff    # exit 1 if stale, listing every number that moved
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import difflib
 import io
 import json
 import os
@@ -475,7 +479,43 @@ def exit_codes() -> str:
     return _table(("code", "meaning"), [(f"`{code}`", text) for code, text in EXIT_CODES.items()])
 
 
+REPORTS = (
+    "benchmarks/results/physics.json",
+    "benchmarks/results/lean_step.json",
+    "benchmarks/results/video.json",
+    "reports/bench_sweep.json",
+    "reports/bench_batch.json",
+    "reports/shield_env_benchmark.json",
+    "reports/shield_evidence.json",
+    "reports/plant_identification.json",
+    "reports/containment_diagnosis.json",
+    "reports/maps/paper_example1/map.json",
+    "reports/maps/khepera_experiment/map.json",
+    MAIN,
+    LONG,
+    ROBUST,
+)
+"""The committed reports whose numbers the README quotes."""
+
+
+def provenance() -> str:
+    from geofence_mujoco.provenance import describe, versions
+
+    rows = [("the run-now blocks (`check`, `run`, API and Gymnasium examples)", describe(versions()))]
+    for path in REPORTS:
+        report = json.loads((REPO / path).read_text())
+        if "versions" in report:
+            made = describe(report["versions"])
+        elif "mujoco" in report:
+            made = f"mujoco {report['mujoco']} (other versions not recorded)"
+        else:
+            made = "not recorded (written before reports recorded their versions)"
+        rows.append((f"`{path}`", made))
+    return _table(("numbers", "made with"), rows)
+
+
 BLOCKS = {
+    "provenance": provenance,
     "check-example": check_example,
     "run-example": run_example,
     "plant": plant,
@@ -516,10 +556,46 @@ def render(text: str) -> str:
     return text
 
 
+NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def blocks(text: str) -> dict[str, str]:
+    """The body of every generated block of ``text``, by name."""
+    found = re.finditer(r"<!-- begin:(?P<name>[a-z-]+) -->\n(?P<body>.*?)<!-- end:(?P=name) -->", text, re.S)
+    return {m["name"]: m["body"] for m in found}
+
+
+def drift(old: str, new: str) -> list[str]:
+    """One line per number that moved between two renderings of the README, with its size.
+
+    Blocks whose words changed too, and the versions block, are shown as a line diff instead.
+    """
+    lines = []
+    before, after = blocks(old), blocks(new)
+    for name, body in before.items():
+        if after.get(name, body) == body:
+            continue
+        words_old, words_new = NUMBER.split(body), NUMBER.split(after[name])
+        if words_old != words_new or name == "provenance":
+            diff = difflib.unified_diff(body.splitlines(), after[name].splitlines(), lineterm="", n=0)
+            lines += [f"{name}: {d}" for d in diff if d[:1] in "+-" and d[:3] not in ("+++", "---")]
+            continue
+        for a, b in zip(NUMBER.findall(body), NUMBER.findall(after[name]), strict=True):
+            if a != b:
+                x, y = float(a.replace(",", "")), float(b.replace(",", ""))
+                rel = f" ({100 * (y - x) / abs(x):+.2g} %)" if x else ""
+                lines.append(f"{name}: {a} -> {b}, change {y - x:+.6g}{rel}")
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     old = README.read_text(encoding="utf-8")
     new = render(old)
+    if "--diff" in argv:
+        moved = drift(old, new)
+        print("\n".join(moved) if moved else "README.md: no generated number moved")
+        return 1 if moved else 0
     if "--check" in argv:
         if new != old:
             print("README.md is stale: run python scripts/readme_blocks.py", file=sys.stderr)

@@ -32,6 +32,7 @@ from geofence_mujoco.envs.shield import (
     DEFAULT_LOOKAHEAD_STEPS,
     DEFAULT_RELEASE,
 )
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.video.encode import VideoWriter
 from geofence_mujoco.video.frames import frame_rows
 
@@ -150,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
             print(name, label, json.dumps(brief), file=sys.stderr, flush=True)
         rows[name] = row
     result = {
+        "versions": versions(),
         "scenario": scenario.name,
         "duration_s": scenario.duration,
         "backend": scenario.backend,
