@@ -33,12 +33,13 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
+from geofence_mujoco.api import ScenarioSource, scenario_from
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
 from geofence_mujoco.feasibility import heading_window, wrap_angle
 from geofence_mujoco.geometry import Circle
 from geofence_mujoco.robust import RobustLaw
 from geofence_mujoco.runner import make_plant
-from geofence_mujoco.scenario import Scenario, StartSpec, load_scenario, parse_scenario, reject_unknown_keys
+from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario, reject_unknown_keys
 from geofence_mujoco.sensing import PoseSensor
 from geofence_mujoco.simulation import TurnRateLaw, make_controller, make_law, make_sensor_model, robust_setup
 from geofence_mujoco.wheels import WheelCommand, body_twist, saturate
@@ -85,15 +86,13 @@ def default_scenario_path() -> Path:
     raise FileNotFoundError(f"cannot find scenarios/{DEFAULT_SCENARIO_NAME}; pass scenario=<path>")
 
 
-def resolve_scenario(scenario: Scenario | str | Path | None) -> Scenario:
-    """A :class:`Scenario` from a path, a scenario, or None (the default scenario)."""
-    if scenario is None:
-        return load_scenario(default_scenario_path())
-    if isinstance(scenario, Scenario):
-        return scenario
-    if isinstance(scenario, str | Path):
-        return load_scenario(scenario)
-    raise ConfigError("scenario", scenario, "must be a path to a scenario YAML file or a Scenario")
+def resolve_scenario(scenario: ScenarioSource | None) -> Scenario:
+    """A :class:`Scenario` from a path, a mapping, a scenario, or None (the default scenario).
+
+    Raises:
+        ConfigError: ``scenario`` is none of these, or not a valid scenario.
+    """
+    return scenario_from(default_scenario_path() if scenario is None else scenario, "scenario")
 
 
 def _check_choice(name: str, value: Any, options: tuple) -> None:
@@ -111,7 +110,8 @@ class GeofenceEnv(gym.Env):
     """The Khepera geofence as a Gymnasium environment (see the module docstring).
 
     Args:
-        scenario: a scenario file or :class:`Scenario`; default ``scenarios/gym_khepera.yaml``
+        scenario: a scenario file, a scenario mapping or a :class:`Scenario` (as
+            :func:`geofence_mujoco.load_scenario` takes); default ``scenarios/gym_khepera.yaml``
             (physics, Khepera experiment geometry, 2 mm / 0.5 deg noise, 100 Hz, 30 s). Its
             ``duration`` is the episode length (truncation), its ``robot.start`` is unused
             (``reset`` draws the start) and its ``sensors.seed`` is replaced by one drawn from
