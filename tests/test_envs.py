@@ -53,7 +53,7 @@ def test_import_registers_the_id_with_a_string_entry_point_and_imports_no_simula
         "import sys, geofence_mujoco, gymnasium as gym; "
         f"spec = gym.spec({ENV_ID!r}); "
         "assert spec.entry_point == 'geofence_mujoco.envs:GeofenceEnv', spec.entry_point; "
-        "assert spec.max_episode_steps == 3000; "
+        "assert spec.max_episode_steps is None; "
         "assert 'mujoco' not in sys.modules and 'geofence_mujoco.envs' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO)
@@ -67,12 +67,12 @@ def test_import_registers_the_id_with_a_string_entry_point_and_imports_no_simula
     assert geofence_mujoco.GYM_ENV_ID == ENV_ID
 
 
-def test_make_takes_a_scenario_path_and_wraps_the_time_limit():
+def test_make_takes_a_scenario_path_and_truncates_at_its_duration():
     env = gym.make(ENV_ID, scenario=SCENARIOS / "gym_khepera.yaml", render_mode=None)
     try:
         assert isinstance(env.unwrapped, GeofenceEnv)
         assert env.unwrapped.scenario.name == "gym_khepera"
-        assert env.spec.max_episode_steps == env.unwrapped.max_episode_steps == 3000
+        assert env.spec.max_episode_steps is None and env.unwrapped.max_episode_steps == 3000
         obs, _ = env.reset(seed=0)
         assert env.observation_space.contains(obs)
     finally:

@@ -51,13 +51,17 @@ GYM_ENV_ID = "geofence_mujoco/GeofenceKhepera-v0"
 
 
 def _register_gym_env() -> None:
-    """Register :data:`GYM_ENV_ID` with a string entry point (the env module is not imported)."""
+    """Register :data:`GYM_ENV_ID` with a string entry point (the env module is not imported).
+
+    No ``max_episode_steps``: the environment truncates at its scenario's duration, which a
+    fixed cap here would override (``gymnasium.make(..., max_episode_steps=N)`` still adds one).
+    """
     try:
         from gymnasium.envs.registration import register, registry
     except ImportError:
         return
     if GYM_ENV_ID not in registry:
-        register(id=GYM_ENV_ID, entry_point="geofence_mujoco.envs:GeofenceEnv", max_episode_steps=3000)
+        register(id=GYM_ENV_ID, entry_point="geofence_mujoco.envs:GeofenceEnv")
 
 
 _register_gym_env()

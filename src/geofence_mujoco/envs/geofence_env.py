@@ -21,6 +21,12 @@ and |E| / delta_T.
 Reward: -|measured orbit error| [m] - :data:`TURN_PENALTY` (omega / omega_max)^2, with
 omega the turn rate sent. ``info["cost"]`` is 1.0 for a step whose TRUE pose at its end is
 outside the fence (Safety-Gymnasium's convention), else 0.0.
+
+Episodes: the environment truncates itself after ``scenario.duration`` x
+``controller.rate_hz`` steps (it is registered without a fixed ``max_episode_steps``, so that
+``gymnasium.make`` keeps the scenario's length). A ``step`` before the first ``reset``, or
+after a step that terminated or truncated, raises ``gymnasium.error.ResetNeeded`` before the
+plant moves.
 """
 
 from __future__ import annotations
@@ -133,7 +139,8 @@ class GeofenceEnv(gym.Env):
         delta_T: the paper's barrier [-]; ``law.barrier_delta`` is the law's.
         wheel_separation_m: d_w of the wheel mapping [m].
         omega_max_radps: the turn-rate bound of the ``omega`` action [rad/s].
-        max_episode_steps: control steps of ``scenario.duration``.
+        max_episode_steps: control steps of ``scenario.duration``: the step that reaches it
+            truncates.
         dt_s: control period [s]; ``latency_steps``: the sensor's latency [steps].
         fence: the geofence (the scenario's, not shrunk by ``controller.fence_margin``).
         measured_pose: (x [m], y [m], heading [rad]) of the current measurement.
@@ -191,6 +198,7 @@ class GeofenceEnv(gym.Env):
         high = np.array([inf, inf, 1.0, 1.0, inf, inf, inf, inf, inf], np.float32)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self._plant = None
+        self._episode_over = True
         self._controller = None
         self._tracking = False
         self._renderer = None
@@ -226,6 +234,7 @@ class GeofenceEnv(gym.Env):
         self._controller = make_controller(self.scenario, self.law) if self._tracking else None
         self._robust = isinstance(self._controller, RobustLaw)
         self._steps = 0
+        self._episode_over = False
         self._twist = (self._speed_mps if self.scenario.physics.start_at_speed else 0.0, 0.0)
         pose = self._plant.pose()
         self._trail = [pose[:2]]
@@ -268,13 +277,23 @@ class GeofenceEnv(gym.Env):
             return StartSpec(x=x, y=y, heading_deg=math.degrees(wrap_angle(heading)))
         raise InfeasibleStartError(f"no feasible start found in {MAX_START_DRAWS} draws inside the fence")
 
-    def command_for(self, action: Any) -> WheelCommand:
-        """The wheel command an action becomes: the run's mapping and saturation."""
+    def _action_values(self, action: Any) -> list[float] | None:
+        """The action's numbers, or None if it is not as many numbers as the action box has."""
         try:
             values = np.asarray(action, dtype=float).ravel().tolist()
         except (TypeError, ValueError):
-            values = []
-        if len(values) != self.action_space.shape[0] or not all(map(math.isfinite, values)):
+            return None
+        return values if len(values) == self.action_space.shape[0] else None
+
+    def is_nonfinite_action(self, action: Any) -> bool:
+        """Whether ``action`` has the action box's size but a NaN or infinite value in it."""
+        values = self._action_values(action)
+        return values is not None and not all(map(math.isfinite, values))
+
+    def command_for(self, action: Any) -> WheelCommand:
+        """The wheel command an action becomes: the run's mapping and saturation."""
+        values = self._action_values(action)
+        if values is None or not all(map(math.isfinite, values)):
             raise ConfigError(
                 "action",
                 action,
@@ -290,10 +309,25 @@ class GeofenceEnv(gym.Env):
         """(v [m/s], omega [rad/s]) that a wheel command realises (:func:`wheels.body_twist`)."""
         return body_twist(command.v_left_mps, command.v_right_mps, self.wheel_separation_m)
 
-    def step(self, action):
-        """Hold ``action`` for one control period; observe the next measurement."""
+    def check_steppable(self) -> None:
+        """Refuse a step before the first ``reset`` or after the episode ended.
+
+        Raises:
+            gymnasium.error.ResetNeeded: no episode is running; nothing was changed.
+        """
         if self._plant is None:
             raise gym.error.ResetNeeded("call reset() before step()")
+        if self._episode_over:
+            raise gym.error.ResetNeeded("the episode has ended (terminated or truncated); call reset()")
+
+    def step(self, action):
+        """Hold ``action`` for one control period; observe the next measurement.
+
+        Raises:
+            gymnasium.error.ResetNeeded: before ``reset`` or after the episode ended.
+            ConfigError: an action that is not the action box's size of finite numbers.
+        """
+        self.check_steppable()
         command = self.command_for(action)
         self._send(command)
         pose = self._plant.pose()
@@ -302,6 +336,7 @@ class GeofenceEnv(gym.Env):
         info = self._info(*pose, saturated=command.saturated)
         terminated = self.terminate_on_exit and info["fence_margin_m"] < -self._body_radius_m
         truncated = self._steps >= self.max_episode_steps
+        self._episode_over = bool(terminated or truncated)
         obs = self._observation()
         omega = self._twist[1]
         reward = -abs(float(obs[4])) - TURN_PENALTY * (omega / self.omega_max_radps) ** 2
