@@ -23,6 +23,12 @@ ramps nor brakes). |E| depends on the heading as much as on the position, and a 
 cannot stop at once: a first version that predicted a plain arc of the command, with a plain
 threshold rule, engaged too late against the full-turn adversaries (the fence was breached,
 by up to 1.6 cm, in 2 of 8 development episodes).
+
+A proposal of the right size with a NaN or infinite value in it (a policy whose numbers blew
+up) is never sent: the shield sends the controller's command instead and counts the step
+(``info["nonfinite_action"]``, ``info["nonfinite_actions"]`` and
+:attr:`GeofenceShield.nonfinite_actions`). A proposal of the wrong size is a programming error
+and raises :class:`~geofence_mujoco.errors.ConfigError`, as the environment does.
 """
 
 from __future__ import annotations
@@ -62,7 +68,13 @@ class GeofenceShield(gym.Wrapper):
         ceiling: predicted |E| / delta' from which only the controller's command passes,
             >= engage.
 
-    ``info["shield_active"]`` says whether the step's action was the law's.
+    Info keys added to the environment's: ``shield_active`` (the step's action was the
+    controller's), ``nonfinite_action`` (the proposal had a NaN or infinite value and was
+    replaced) and ``nonfinite_actions`` (such steps so far in this episode).
+
+    Attributes:
+        active: the shield is engaged (the hysteresis state).
+        nonfinite_actions: proposals replaced for a NaN or infinite value in this episode.
     """
 
     def __init__(
@@ -88,6 +100,7 @@ class GeofenceShield(gym.Wrapper):
         self.release = float(release)
         self.lookahead_steps = lookahead_steps
         self.active = False
+        self.nonfinite_actions = 0
         base = env.unwrapped
         base.track_law()
         facts = scenario_plant_facts(base.scenario)
@@ -97,7 +110,8 @@ class GeofenceShield(gym.Wrapper):
         """Reset the environment; the shield starts disengaged."""
         obs, info = self.env.reset(**kwargs)
         self.active = False
-        info["shield_active"] = False
+        self.nonfinite_actions = 0
+        info.update(shield_active=False, nonfinite_action=False, nonfinite_actions=0)
         return obs, info
 
     def _same_command(self, action, law) -> bool:
@@ -107,8 +121,13 @@ class GeofenceShield(gym.Wrapper):
         return abs(w_a - w_l) <= SAME_TURN_RATE_RADPS and abs(v_a - v_l) <= SAME_SPEED_MPS
 
     def predicted_error_ratio(self, action) -> float:
-        """|E| / delta' at the end of the prediction for ``action`` (module docstring)."""
+        """|E| / delta' at the end of the prediction for ``action`` (module docstring).
+
+        Raises:
+            gymnasium.error.ResetNeeded: no episode is running.
+        """
         base = self.env.unwrapped
+        base.check_steppable()
         x, y, heading = base.measured_pose
         dt = base.dt_s
         speed, omega = base.sent_twist
@@ -130,20 +149,36 @@ class GeofenceShield(gym.Wrapper):
         return ratio if math.isfinite(ratio) else math.inf
 
     def step(self, action):
-        """Step with ``action``, or with the controller's command where the shield engages."""
+        """Step with ``action``, or with the controller's command where the shield engages
+        or the action is not finite.
+
+        Raises:
+            gymnasium.error.ResetNeeded: before ``reset`` or after the episode ended.
+        """
         base = self.env.unwrapped
+        base.check_steppable()
+        law = base.law_action()
+        nonfinite = base.is_nonfinite_action(action)
+        if nonfinite:
+            self.nonfinite_actions += 1
+        else:
+            self.active = self._engages(action, law)
+        replaced = nonfinite or self.active
+        obs, reward, terminated, truncated, info = self.env.step(law if replaced else action)
+        info.update(
+            shield_active=replaced, nonfinite_action=nonfinite, nonfinite_actions=self.nonfinite_actions
+        )
+        return obs, reward, terminated, truncated, info
+
+    def _engages(self, action, law) -> bool:
+        """Whether the shield substitutes ``law`` for the finite proposal ``action``."""
         proposed = self.predicted_error_ratio(action)
         threshold = self.release if self.active else self.engage
-        law = base.law_action()
         if proposed < threshold:
-            self.active = False
-        elif proposed < self.ceiling:
-            self.active = proposed > self.predicted_error_ratio(law) + LAW_TOLERANCE
-        else:
-            self.active = not self._same_command(action, law)
-        obs, reward, terminated, truncated, info = self.env.step(law if self.active else action)
-        info["shield_active"] = self.active
-        return obs, reward, terminated, truncated, info
+            return False
+        if proposed < self.ceiling:
+            return proposed > self.predicted_error_ratio(law) + LAW_TOLERANCE
+        return not self._same_command(action, law)
 
 
 def predict_turn(
