@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.error import ResetNeeded
+from gymnasium.utils.env_checker import check_env
 from gymnasium.wrappers import TimeLimit
 
 import geofence_mujoco as gm
@@ -117,6 +118,15 @@ def test_the_shield_replaces_a_nonfinite_action_by_the_law_and_counts_it(mode):
     assert not info["nonfinite_action"] and info["nonfinite_actions"] == 3
     _, info = shield.reset(seed=0)
     assert shield.nonfinite_actions == 0 == info["nonfinite_actions"]
+
+
+@pytest.mark.parametrize("mode", ["omega", "wheels"])
+def test_gymnasium_check_env_passes_for_the_shield(mode):
+    shield = GeofenceShield(GeofenceEnv(gym_scenario("duration=0.5"), render_mode="rgb_array", action=mode))
+    try:
+        check_env(shield, skip_render_check=False)
+    finally:
+        shield.close()
 
 
 def test_the_shield_still_refuses_an_action_of_the_wrong_size():
