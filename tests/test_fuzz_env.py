@@ -14,6 +14,7 @@ import math
 import re
 import subprocess
 import sys
+import types
 
 import gymnasium as gym
 import numpy as np
@@ -191,6 +192,16 @@ def test_load_scenario_takes_a_mapping_and_leaves_it_unchanged():
     assert gm.load_scenario(unnamed) == dataclasses.replace(gm.load_scenario(data), name="scenario")
     with pytest.raises(ConfigError, match=r"robot\.speed"):
         gm.load_scenario(data, ["robot.speed=-1"])
+
+
+def test_a_read_only_or_self_containing_mapping_is_handled():
+    data = read_yaml(EXPERIMENT)
+    frozen = types.MappingProxyType({**data, "robot": types.MappingProxyType(data["robot"])})
+    assert gm.load_scenario(frozen, ["robot.speed=0.2"]).robot.speed == 0.2
+    looped: dict = {}
+    looped["robot"] = looped
+    with pytest.raises(ConfigError, match=r"^path = .*contains itself"):
+        gm.load_scenario(looped)
 
 
 @pytest.mark.parametrize("overrides", ["duration=1", b"duration=1", {"duration": 1}, 5])

@@ -16,7 +16,6 @@ read, simulated or written.
 
 from __future__ import annotations
 
-import copy
 import os
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -123,9 +122,22 @@ def scenario_from(source: ScenarioSource, argument: str = "scenario") -> Scenari
 def _raw_scenario(source: object, argument: str) -> tuple[dict[str, Any], str]:
     """The raw mapping of a scenario source (a private deep copy) and its default name."""
     if isinstance(source, Mapping):
-        return copy.deepcopy(dict(source)), MAPPING_SCENARIO_NAME
+        try:
+            return _copy_sections(source), MAPPING_SCENARIO_NAME
+        except RecursionError:
+            raise ConfigError(argument, source, "is a mapping that contains itself") from None
     path = _path_argument(source, argument, ConfigError, SOURCE_ALLOWED)
     return read_yaml(path), path.stem
+
+
+def _copy_sections(value: Any) -> Any:
+    """``value`` with every mapping and list copied (as dict and list), so that overrides
+    never change the caller's object; other values are shared, not copied."""
+    if isinstance(value, Mapping):
+        return {key: _copy_sections(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_copy_sections(item) for item in value]
+    return value
 
 
 def _path_argument(
