@@ -48,14 +48,15 @@ from geofence_mujoco.errors import (
     ConfigError,
     InfeasibleStartError,
     report_failure,
-    sigterm_interrupts,
 )
 from geofence_mujoco.feasibility import heading_window, near_pole_reason
-from geofence_mujoco.output import atomic_directory, check_out_dir
+from geofence_mujoco.output import atomic_directory, check_out_dir, unwritable
 from geofence_mujoco.progress import progress_bar, wants_progress
+from geofence_mujoco.resources import check_map_budget
 from geofence_mujoco.runlog import dumps_json
-from geofence_mujoco.scenario import Scenario, load_scenario
+from geofence_mujoco.scenario import MAX_SEED, Scenario, load_scenario
 from geofence_mujoco.sweep.executors import CONNECT_TIMEOUT_S, DASK_HINT
+from geofence_mujoco.sweep.interrupts import interruptible
 
 DEFAULT_ROOT = Path("runs") / "maps"
 DEFAULT_RESOLUTION = 41
@@ -139,11 +140,30 @@ def kinematic_twin(scenario: Scenario) -> tuple[Scenario, str | None]:
     return twin, note
 
 
-def plan_map(scenario: Scenario, resolution: int, headings: int, seeds: int) -> MapPlan:
-    """The grid over the fence's bounding square and the runs from each start inside it."""
+def plan_map(
+    scenario: Scenario, resolution: int, headings: int, seeds: int, *, remote: bool = False
+) -> MapPlan:
+    """The grid over the fence's bounding square and the runs from each start inside it.
+
+    Args:
+        remote: the chunks run on a Dask cluster (only this process's memory is budgeted).
+
+    Raises:
+        ConfigError: a flag out of range, seeds past ``MAX_SEED``, or the map past its budget
+            (:func:`geofence_mujoco.resources.check_map_budget`), each before any allocation.
+    """
     _count("--resolution", resolution, MIN_RESOLUTION, MAX_RESOLUTION)
     _count("--headings", headings, 1, MAX_HEADINGS)
     _count("--seeds", seeds, 1, MAX_SEEDS)
+    first_seed = scenario.sensors.seed
+    if first_seed + seeds - 1 > MAX_SEED:
+        raise ConfigError(
+            "--seeds",
+            seeds,
+            f"with sensors.seed = {first_seed} asks for seeds up to {first_seed + seeds - 1}, past the "
+            f"largest seed {MAX_SEED}; lower sensors.seed (to at most {MAX_SEED - seeds + 1}) or --seeds",
+        )
+    check_map_budget(resolution, headings, seeds, scenario.n_control_steps, remote=remote)
     if scenario.controller.law != "mobius":
         raise ConfigError(
             "controller.law", scenario.controller.law, "must be 'mobius': a map runs the Möbius law only"
@@ -162,7 +182,7 @@ def plan_map(scenario: Scenario, resolution: int, headings: int, seeds: int) -> 
     if not inside.any():
         raise ConfigError("--resolution", resolution, "places no start inside the fence; use a finer grid")
     headings_rad = -math.pi + 2.0 * math.pi * np.arange(headings) / headings
-    seed_values = scenario.sensors.seed + np.arange(seeds, dtype=np.int64)
+    seed_values = np.array([first_seed + k for k in range(seeds)], dtype=np.int64)
     return MapPlan(scenario, x_m, y_m, inside, headings_rad, seed_values, shared)
 
 
@@ -283,19 +303,22 @@ def write_map(plan: MapPlan, maps: dict[str, Any], windows, out_dir: Path, extra
     """``map.npz``, ``map.png`` and ``map.json`` into a staged, marked folder renamed into place."""
     robust, paper = windows
     with atomic_directory(out_dir) as staging:
-        np.savez_compressed(
-            staging / "map.npz",
-            x=plan.x_m,
-            y=plan.y_m,
-            feasible_window_deg=robust,
-            feasible_window_paper_deg=paper,
-            contained_share=maps["contained_share"],
-            convergence_time_s=maps["convergence_time_s"],
-            headings_deg=np.degrees(plan.headings_rad),
-            seeds=plan.seeds,
-        )
-        _plot(plan, maps, robust, paper, staging / "map.png")
-        (staging / "map.json").write_text(dumps_json(extra) + "\n", encoding="utf-8")
+        try:
+            np.savez_compressed(
+                staging / "map.npz",
+                x=plan.x_m,
+                y=plan.y_m,
+                feasible_window_deg=robust,
+                feasible_window_paper_deg=paper,
+                contained_share=maps["contained_share"],
+                convergence_time_s=maps["convergence_time_s"],
+                headings_deg=np.degrees(plan.headings_rad),
+                seeds=plan.seeds,
+            )
+            _plot(plan, maps, robust, paper, staging / "map.png")
+            (staging / "map.json").write_text(dumps_json(extra) + "\n", encoding="utf-8")
+        except OSError as err:  # a full disk, a quota: the staging folder is removed
+            raise unwritable("--out", out_dir, err) from None
 
 
 def _plot(plan: MapPlan, maps: dict[str, Any], robust, paper, path: Path) -> None:
@@ -338,7 +361,8 @@ def _plot(plan: MapPlan, maps: dict[str, Any], robust, paper, path: Path) -> Non
     axes.flat[0].legend(loc="lower right", fontsize=8)
     s = plan.scenario
     fig.suptitle(
-        f"{s.name}: {plan.headings_rad.size} headings x {plan.seeds.size} seeds per start, "
+        f"{s.name}: {_plural(plan.headings_rad.size, 'heading')} x "
+        f"{_plural(plan.seeds.size, 'seed')} per start, "
         f"{s.duration:g} s at {s.controller.rate_hz:g} Hz, root {s.controller.root}, "
         f"{s.geometry.orbit.direction}; pole at ({pole.real:.3g}, {pole.imag:.3g})",
         fontsize=10,
@@ -355,10 +379,12 @@ def main(argv: list[str]) -> int:
         return args
     show = wants_progress(args.progress)
     client = None
-    with sigterm_interrupts():
+    with interruptible():
         try:
             scenario, note = kinematic_twin(load_scenario(args.scenario, args.overrides))
-            plan = plan_map(scenario, args.resolution, args.headings, args.seeds)
+            plan = plan_map(
+                scenario, args.resolution, args.headings, args.seeds, remote=args.scheduler is not None
+            )
             out_dir = check_out_dir(args.out if args.out is not None else DEFAULT_ROOT / scenario.name)
             if note:
                 print(f"note: {note}", file=sys.stderr)
@@ -366,8 +392,9 @@ def main(argv: list[str]) -> int:
                 client = _connect(args.scheduler)
             estimate = estimate_s(plan)
             print(
-                f"map {scenario.name}: {int(plan.inside.sum())} starts x {args.headings} headings x "
-                f"{args.seeds} seeds = {plan.n_runs} runs of {scenario.n_control_steps} steps; "
+                f"map {scenario.name}: {int(plan.inside.sum())} starts x "
+                f"{_plural(args.headings, 'heading')} x "
+                f"{_plural(args.seeds, 'seed')} = {plan.n_runs} runs of {scenario.n_control_steps} steps; "
                 f"about {estimate:.0f} s in this process" + (" (on Dask: less)" if client else ""),
                 file=sys.stderr,
             )
@@ -420,6 +447,10 @@ def _report(plan: MapPlan, maps, windows, wall_s: float, note: str | None) -> di
         "wall_time_s": wall_s,
         "per_run_ms": 1e3 * wall_s / max(plan.n_runs, 1),
     }
+
+
+def _plural(count: int, noun: str) -> str:
+    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
 
 
 def _connect(address: str):

@@ -1,14 +1,17 @@
-"""A run's memory and time, estimated before it starts, and the limits they must keep.
+"""A run's, a sweep plan's and a map's memory and time, estimated before they start, and the
+limits they must keep.
 
 The loop keeps every control step in memory (the log columns, the derived columns and the
 CSV block), so memory grows with duration x rate; MuJoCo's cost grows with the number of
 physics steps, duration / physics.timestep; the video with frames x pixels. The constants
 were measured on the 2-core development machine (a 20 s, 5 kHz kinematic run; 10 s and 2 s
-physics runs of ``khepera_experiment``; the video benchmark) and err on the safe side.
+physics runs of ``khepera_experiment``; the video benchmark; planning the shipped 6,000-run
+sweeps; a 41 x 41 x 16 map of ``khepera_experiment``) and err on the safe side.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -31,6 +34,20 @@ MAX_RUN_TIME_S = 3600.0
 """Largest estimated wall time of one run [s]."""
 ANNOUNCE_TIME_S = 60.0
 """Runs estimated to take longer than this are announced before they start [s]."""
+SECONDS_PER_PLANNED_RUN = 2.5e-3
+"""Wall time to build, validate and digest one sweep run's scenario [s] (measured 0.8-2.4e-3)."""
+BYTES_PER_PLANNED_RUN = 6000
+"""Memory a planned sweep run holds until the sweep ends [bytes] (measured 4.1-5.7 kB)."""
+PLAN_ANNOUNCE_S = 5.0
+"""Sweep plans estimated to take longer than this are announced before planning [s]."""
+SECONDS_PER_MAP_RUN_STEP = 6e-7
+"""Wall time of one control step of one map run in the batch engine [s] (measured 4.4e-7)."""
+SECONDS_PER_MAP_START = 2e-5
+"""Wall time of the pole check and the two heading windows of one map start [s] (measured 1.2e-5)."""
+BYTES_PER_MAP_RUN = 48
+"""Memory of one map run's results (outcome, convergence time and their reshaped copies) [bytes]."""
+BYTES_PER_MAP_POINT = 96
+"""Memory of one grid point of the map (coordinates, masks, the four maps) [bytes]."""
 WORKERS_PER_CORE = 4
 """Most worker processes per CPU core that ``--workers`` may ask for [-]. Each render or sweep
 worker is a whole process (a MuJoCo model, for render workers an EGL context, about 180 MB);
@@ -108,6 +125,91 @@ def check_run_budget(scenario: Scenario, *, video: bool) -> RunEstimate:
             f"gives a run of about {est.time_s / 3600:.3g} h (limit {MAX_RUN_TIME_S / 3600:g} h: "
             f"{est.control_steps} control steps, {est.physics_steps} physics steps, "
             f"{est.video_frames} frames); reduce {drivers}",
+        )
+    return est
+
+
+def check_plan_budget(n_runs: int, samples: int) -> tuple[float, float]:
+    """(time [s], memory [bytes]) of planning a sweep of ``n_runs`` runs, or a ConfigError past a limit.
+
+    A plan builds and keeps every run's scenario before the first run starts, so its cost is
+    known from the run count alone (cells x samples), before any scenario is built.
+
+    Raises:
+        ConfigError: the plan's memory above :data:`MAX_RUN_MEMORY_BYTES` or its time above
+            :data:`MAX_RUN_TIME_S`; the message names ``samples`` and the grid.
+    """
+    time_s = n_runs * SECONDS_PER_PLANNED_RUN
+    memory = float(n_runs * BYTES_PER_PLANNED_RUN)
+    if memory > MAX_RUN_MEMORY_BYTES or time_s > MAX_RUN_TIME_S:
+        most = int(
+            min(MAX_RUN_MEMORY_BYTES / BYTES_PER_PLANNED_RUN, MAX_RUN_TIME_S / SECONDS_PER_PLANNED_RUN)
+        )
+        raise ConfigError(
+            "samples",
+            samples,
+            f"gives {n_runs} runs, whose plan needs {describe_need(time_s, memory)} (limits "
+            f"{MAX_RUN_TIME_S / 3600:g} h, {MAX_RUN_MEMORY_BYTES / 1e9:.3g} GB: at most about {most} runs); "
+            "lower samples or the levels of the grid axes",
+        )
+    return time_s, memory
+
+
+@dataclass(frozen=True)
+class MapEstimate:
+    """What a map will roughly need, from its flags and scenario alone (before any allocation).
+
+    Attributes:
+        starts: start positions inside the fence, about pi/4 of the grid [-].
+        runs: starts x headings x seeds [-].
+        memory_bytes: results and grids [bytes].
+        time_s: simulation and heading windows in this process [s].
+    """
+
+    starts: int
+    runs: int
+    memory_bytes: float
+    time_s: float
+
+
+def estimate_map(resolution: int, headings: int, seeds: int, steps: int) -> MapEstimate:
+    """The :class:`MapEstimate` of a ``resolution``-square grid with ``steps`` control steps per run."""
+    starts = math.ceil(math.pi / 4.0 * resolution * resolution)
+    runs = starts * headings * seeds
+    memory = runs * BYTES_PER_MAP_RUN + resolution * resolution * BYTES_PER_MAP_POINT
+    time_s = runs * steps * SECONDS_PER_MAP_RUN_STEP + starts * SECONDS_PER_MAP_START
+    return MapEstimate(starts, runs, float(memory), time_s)
+
+
+def check_map_budget(
+    resolution: int, headings: int, seeds: int, steps: int, *, remote: bool = False
+) -> MapEstimate:
+    """The :func:`estimate_map`, or a ConfigError if it is past a limit.
+
+    Args:
+        remote: the runs go to a Dask cluster (``--scheduler``): only the memory of this
+            process is limited.
+
+    Raises:
+        ConfigError: memory above :data:`MAX_RUN_MEMORY_BYTES`, or (not ``remote``) time above
+            :data:`MAX_RUN_TIME_S`; the message names the flags and keys that drive it.
+    """
+    est = estimate_map(resolution, headings, seeds, steps)
+    shown = f"with --headings {headings} and --seeds {seeds} gives about {est.runs} runs of {steps} steps"
+    if est.memory_bytes > MAX_RUN_MEMORY_BYTES:
+        raise ConfigError(
+            "--resolution",
+            resolution,
+            f"{shown}, whose results need about {est.memory_bytes / 1e9:.3g} GB (limit "
+            f"{MAX_RUN_MEMORY_BYTES / 1e9:.3g} GB); lower --resolution, --headings or --seeds",
+        )
+    if not remote and est.time_s > MAX_RUN_TIME_S:
+        raise ConfigError(
+            "--resolution",
+            resolution,
+            f"{shown}, about {est.time_s / 3600:.3g} h in this process (limit {MAX_RUN_TIME_S / 3600:g} h); "
+            "lower --resolution, --headings, --seeds, duration or controller.rate_hz, or run the chunks "
+            "on a Dask cluster with --scheduler",
         )
     return est
 

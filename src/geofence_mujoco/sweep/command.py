@@ -21,9 +21,9 @@ from geofence_mujoco.errors import (
     ConfigError,
     one_line,
     report_failure,
-    sigterm_interrupts,
 )
 from geofence_mujoco.progress import progress_bar, wants_progress
+from geofence_mujoco.resources import PLAN_ANNOUNCE_S, check_plan_budget, check_workers, describe_need
 from geofence_mujoco.sweep.driver import SweepInterruptedError, report_saved, run_sweep
 from geofence_mujoco.sweep.executors import (
     DASK_HINT,
@@ -33,6 +33,7 @@ from geofence_mujoco.sweep.executors import (
     make_executor,
     resolve_executor,
 )
+from geofence_mujoco.sweep.interrupts import interruptible
 from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
 from geofence_mujoco.sweep.stats import CONFIDENCE
@@ -94,11 +95,12 @@ def main(argv: list[str]) -> int:
     if isinstance(args, int):
         return args
     show = wants_progress(args.progress)
-    with sigterm_interrupts():
+    with interruptible():
         try:
-            workers = default_workers() if args.workers is None else args.workers
-            _check_options(args, workers)
+            workers = default_workers() if args.workers is None else check_workers(args.workers)
+            _check_options(args)
             spec = load_sweep(args.sweep, args.overrides)
+            _announce_plan(spec.n_runs, spec.samples)
             plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
             out_dir = args.out if args.out is not None else DEFAULT_ROOT / spec.name
             saved = ResultStore(out_dir).check(plan.digest, args.restart)
@@ -126,6 +128,11 @@ def main(argv: list[str]) -> int:
         except SweepInterruptedError as err:
             print(one_line(f"interrupted: {err}; rerun the same command to resume"), file=sys.stderr)
             return EXIT_INTERRUPTED
+        except KeyboardInterrupt:
+            print(
+                "interrupted while writing the report; the runs are saved: rerun to resume", file=sys.stderr
+            )
+            return EXIT_INTERRUPTED
         except ConfigError as err:
             return report_failure(err, source=str(args.sweep), debug=args.debug)
         except Exception as err:
@@ -140,9 +147,14 @@ def main(argv: list[str]) -> int:
     return outcome.exit_code
 
 
-def _check_options(args: argparse.Namespace, workers: int) -> None:
-    if workers < 1:
-        raise ConfigError("--workers", workers, "must be an integer >= 1")
+def _announce_plan(n_runs: int, samples: int) -> None:
+    """Refuse a plan past the budget (:func:`check_plan_budget`); say what a long one will take."""
+    time_s, memory = check_plan_budget(n_runs, samples)
+    if time_s > PLAN_ANNOUNCE_S:
+        print(f"planning {n_runs} runs: {describe_need(time_s, memory)}", file=sys.stderr)
+
+
+def _check_options(args: argparse.Namespace) -> None:
     if args.scheduler is not None and args.executor not in SCHEDULER_EXECUTORS:
         raise ConfigError("--scheduler", args.scheduler, "only applies with --executor dask or batch")
     dask = args.executor == "dask" or (args.executor == "batch" and args.scheduler is not None)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -13,14 +15,16 @@ from geofence_mujoco.errors import (
     EXIT_SIMULATION_ERROR,
     ConfigError,
     GeofenceError,
+    one_line,
 )
+from geofence_mujoco.output import folder_lock, lock_path, unwritable
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
 from geofence_mujoco.sweep.executors import Executor
 from geofence_mujoco.sweep.plan import PlannedRun, SweepPlan
 from geofence_mujoco.sweep.plots import plot_sweep
 from geofence_mujoco.sweep.report import build_report, write_report
-from geofence_mujoco.sweep.store import ResultStore
+from geofence_mujoco.sweep.store import PARTS_DIR, ResultStore
 
 
 @dataclass(frozen=True)
@@ -75,13 +79,19 @@ def run_sweep(
             saving (a test hook; raising in it stops the sweep like Ctrl-C does).
 
     Raises:
-        ConfigError: ``out_dir`` holds another sweep's results (before anything is written).
+        ConfigError: ``out_dir`` holds another sweep's results (before anything is written),
+            or another process is writing it (:func:`geofence_mujoco.output.folder_lock`).
         SweepInterruptedError: the sweep stopped early; rerun to resume.
     """
+    with _locked(out_dir):
+        return _run_sweep(plan, out_dir, executor, restart, progress, on_row)
+
+
+def _run_sweep(plan, out_dir, executor, restart, progress, on_row) -> SweepOutcome:
     store = ResultStore(out_dir, flush_rows=getattr(executor, "flush_rows", None))
     store.check(plan.digest, restart)
     spec = plan.spec
-    store.open(
+    kept = store.open(
         {
             "name": spec.name,
             "sweep_file": str(spec.source),
@@ -91,6 +101,12 @@ def run_sweep(
         },
         restart,
     )
+    if kept:
+        shown = ", ".join(kept[:3]) + (", ..." if len(kept) > 3 else "")
+        note = (
+            f"note: kept {len(kept)} file(s) in {out_dir / PARTS_DIR} that this sweep did not save ({shown})"
+        )
+        print(one_line(note), file=sys.stderr)
     done = store.done()
     by_index = {run.index: run for run in plan.runs}
     for run in plan.runs:
@@ -124,7 +140,7 @@ def run_sweep(
     rows = store.load()
     if len(rows) == len(plan.runs):
         store.consolidate(rows)
-    return _write_report(plan, rows, out_dir, len(done), executed)
+    return _write_report(plan, rows, store, len(done), executed)
 
 
 def report_saved(plan: SweepPlan, out_dir: Path) -> SweepOutcome:
@@ -134,19 +150,38 @@ def report_saved(plan: SweepPlan, out_dir: Path) -> SweepOutcome:
     ``complete: false`` and its groups hold only the saved rows.
 
     Raises:
-        ConfigError: ``out_dir`` holds no results of this sweep.
+        ConfigError: ``out_dir`` holds no results of this sweep, or a sweep is writing it.
     """
-    store = ResultStore(out_dir)
-    if store.check(plan.digest, False) == 0:
-        raise ConfigError("--report-only", str(out_dir), "holds no saved runs of this sweep")
-    rows = store.load()
-    return _write_report(plan, rows, out_dir, len(rows), 0)
+    with _locked(out_dir):
+        store = ResultStore(out_dir)
+        if store.check(plan.digest, False) == 0:
+            raise ConfigError("--report-only", str(out_dir), "holds no saved runs of this sweep")
+        rows = store.load()
+        return _write_report(plan, rows, store, len(rows), 0)
 
 
-def _write_report(plan: SweepPlan, rows: list[dict[str, Any]], out_dir: Path, resumed: int, executed: int):
+@contextmanager
+def _locked(out_dir: Path) -> Iterator[None]:
+    """Hold the lock of ``out_dir`` (its parent folder is created for the lock file)."""
+    try:
+        Path(out_dir).parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise unwritable("--out", out_dir, err) from None
+    with folder_lock(lock_path(out_dir), "--out", out_dir):
+        yield
+
+
+def _write_report(
+    plan: SweepPlan, rows: list[dict[str, Any]], store: ResultStore, resumed: int, executed: int
+):
+    out_dir = store.out_dir
     report = build_report(plan, rows)
-    figures = plot_sweep(plan, rows, out_dir) if rows else []
-    write_report(report, out_dir, figures)
+    try:
+        figures = plot_sweep(plan, rows, out_dir) if rows else []
+        written = write_report(report, out_dir, figures)
+    except OSError as err:
+        raise unwritable("--out", out_dir, err) from None
+    store.record([*written, *figures])
     return SweepOutcome(rows, resumed, executed, report, out_dir, exit_code(rows))
 
 

@@ -112,9 +112,11 @@ def result_columns(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def ignore_interrupts() -> None:
-    """Pool initializer: leave Ctrl-C to the parent, which stops the pool itself, and exit
-    when the parent dies (see :func:`exit_with_parent`)."""
+    """Pool initializer: leave Ctrl-C and SIGTERM to the parent, which stops the pool itself
+    (a signal sent to the whole process group would otherwise kill the workers first and
+    break the pool), and exit when the parent dies (see :func:`exit_with_parent`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     exit_with_parent()
 
 

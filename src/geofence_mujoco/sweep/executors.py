@@ -21,8 +21,10 @@ from contextlib import contextmanager
 from typing import Any, Protocol
 
 from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.resources import check_workers
 from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.sweep.execute import RunTask, ignore_interrupts, run_chunk_tasks, run_task
+from geofence_mujoco.sweep.interrupts import ignoring_interrupts
 
 EXECUTORS = ("auto", "local", "batch", "dask")
 SCHEDULER_EXECUTORS = ("batch", "dask")
@@ -53,28 +55,46 @@ def default_workers() -> int:
 
 
 def _check_workers(workers: int) -> int:
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    """``workers`` if it is an integer from 1 to the cap of :func:`resources.check_workers`."""
+    checked = check_workers(workers)
+    if checked is None:
         raise ConfigError("--workers", workers, "must be an integer >= 1")
-    return workers
+    return checked
 
 
 @contextmanager
 def _mapped(function: Callable[[Any], Any], items: Sequence[Any], workers: int) -> Iterator[Iterator[Any]]:
     """``function`` of each item: in this process (one worker or item), else in a ``spawn``
-    pool, in completion order; leaving the block cancels what has not started."""
+    pool, in completion order; leaving the block cancels what has not started, and leaving
+    it on an exception (Ctrl-C) also ends the tasks in progress at once."""
     if workers == 1 or len(items) <= 1:
         yield (function(item) for item in items)
         return
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(items)),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=ignore_interrupts,
-    )
-    futures = [pool.submit(function, item) for item in items]
+    with ignoring_interrupts():
+        pool = ProcessPoolExecutor(
+            max_workers=min(workers, len(items)),
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=ignore_interrupts,
+        )
+        futures = [pool.submit(function, item) for item in items]
     try:
         yield (future.result() for future in as_completed(futures))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        _stop_at_once(pool)
+        raise
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_at_once(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queue and kill the workers (their tasks in progress are lost; they ignore
+    SIGTERM, see :func:`~geofence_mujoco.sweep.execute.ignore_interrupts`)."""
+    kill = getattr(pool, "kill_workers", None)  # Python >= 3.14
+    if kill is not None:
+        kill()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.kill()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 class LocalExecutor:

@@ -29,7 +29,7 @@ import numpy as np
 from geofence_mujoco.control import MobiusLaw
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
 from geofence_mujoco.feasibility import HeadingWindow, heading_window
-from geofence_mujoco.resources import check_run_budget
+from geofence_mujoco.resources import check_plan_budget, check_run_budget
 from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario, set_dotted
 from geofence_mujoco.simulation import check_start, make_law
 from geofence_mujoco.sweep.grid import cells
@@ -110,8 +110,11 @@ def plan_sweep(spec: SweepSpec, on_run: Callable[[int], None] | None = None) -> 
         on_run: called with each run index once it is planned (progress).
 
     Raises:
-        ConfigError: some run's scenario is invalid; the field names the grid level or run.
+        ConfigError: the plan would be past its budget (:func:`check_plan_budget`, checked
+            from the run count before any scenario is built), or some run's scenario is
+            invalid; the field names the grid level or run.
     """
+    check_plan_budget(spec.n_runs, spec.samples)
     base = copy.deepcopy(spec.base)
     for key, value in spec.fixed:
         set_dotted(base, key, value)

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from geofence_mujoco.errors import one_line
 from geofence_mujoco.runlog import write_json
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, OUTCOMES
 from geofence_mujoco.sweep.grid import cells
@@ -152,17 +153,18 @@ def format_markdown(report: dict[str, Any], figures: Sequence[Path] = ()) -> str
     tables = [{"by": [], "rows": [{"group": {"": ALL_LABEL}, **report["overall"]}]}, *report["groups"]]
     for table in tables:
         by = table["by"] or [""]
-        lines += [f"## {'By ' + ' x '.join(table['by']) if table['by'] else 'All runs'}", ""]
+        title = "By " + " x ".join(_cell(a) for a in table["by"]) if table["by"] else "All runs"
+        lines += [f"## {title}", ""]
         header = [*by, *COLUMN_TITLES]
-        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
         for row in table["rows"]:
             cells_ = [row["group"][a] for a in by] + _cells(row)
-            lines.append("| " + " | ".join(str(c) for c in cells_) + " |")
+            lines.append("| " + " | ".join(_cell(c) for c in cells_) + " |")
         lines.append("")
     for title, listed in (("Breaches", report["breaches"]), ("Failed runs", report["failures"])):
         if listed["runs"]:
             lines += [f"## {title} ({listed['count']}, first {len(listed['runs'])} listed)", ""]
-            lines += [f"- run {r['run']}: {r['detail']}" for r in listed["runs"]]
+            lines += [f"- run {r['run']}: {one_line(r['detail'])}" for r in listed["runs"]]
             lines.append("")
     for figure in figures:
         lines += [f"![{figure.stem}]({figure.name})", ""]
@@ -187,6 +189,11 @@ def _cells(row: dict[str, Any]) -> list[str]:
         "-" if row["saturated_share"] is None else f"{100 * row['saturated_share']:.1f} %",
         str(row["start_redraws"]),
     ]
+
+
+def _cell(value: object) -> str:
+    """``value`` as one Markdown table cell: on one line, its ``|`` and backslashes escaped."""
+    return one_line(str(value)).replace("\\", "\\\\").replace("|", "\\|")
 
 
 def _rate(k: int, n: int) -> str:
