@@ -294,13 +294,13 @@ def _wait_for(predicate, timeout_s: float) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("executor", "sig", "long_s"), [("local", signal.SIGINT, 200.0), ("batch", signal.SIGTERM, 600.0)]
+    ("executor", "sig", "long_s"), [("local", signal.SIGINT, 200.0), ("batch", signal.SIGTERM, 1800.0)]
 )
 def test_a_signal_saves_the_finished_runs_and_stops_promptly(executor, sig, long_s, tmp_path):
     # two short runs finish and are saved; the two long ones (about 20 s each) are in progress
     grid = {"duration": [1.0, long_s]}
     base = scenario_dict(controller={"rate_hz": 1000})
-    path = write_sweep(tmp_path, {**SMALL_SWEEP, "samples": 2, "grid": grid, "groups": []}, base)
+    path = write_sweep(tmp_path, {"name": "signals", "base": "base.yaml", "samples": 2, "grid": grid}, base)
     out = tmp_path / "out"
     argv = [str(path), "--out", str(out), "--workers", "2", "--executor", executor, "--no-progress"]
     proc = _start(argv, tmp_path)
