@@ -7,6 +7,7 @@ from typing import Any
 
 from geofence_mujoco.bounds import thm6_bounds
 from geofence_mujoco.feasibility import heading_window
+from geofence_mujoco.physics.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.resources import describe_need, estimate_run
 from geofence_mujoco.results import CheckResult
 from geofence_mujoco.scenario import Scenario
@@ -28,6 +29,27 @@ KAPPA_NOTE = (
     "kappa acts in the transformed plane: the same kappa behaves differently for every "
     "geometry; kappa: auto picks it from the plant's gain limit, or choose kappa = 2 delta^2 / tau"
 )
+
+
+def robot_warnings(scenario: Scenario) -> list[str]:
+    """What ``check`` can tell in advance about the physics robot: a turn on the orbit whose
+    sideways acceleration v^2 / r_d tips it over a wheel or makes its wheels slide."""
+    if scenario.backend != "physics":
+        return []
+    dims = scenario.robot.dimensions
+    accel = scenario.robot.speed**2 / scenario.geometry.orbit.radius
+    warnings = []
+    if accel >= tip_accel_mps2(dims):
+        warnings.append(
+            f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the robot tips "
+            f"over a wheel at {tip_accel_mps2(dims):.3g} m/s^2 (the run will stop as tipped over)"
+        )
+    if accel >= slide_accel_mps2():
+        warnings.append(
+            f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the wheels "
+            f"slide at {slide_accel_mps2():.3g} m/s^2 (the robot cannot hold the orbit)"
+        )
+    return warnings
 
 
 def a_priori(scenario: Scenario) -> CheckResult:
@@ -97,6 +119,7 @@ def a_priori(scenario: Scenario) -> CheckResult:
         "kappa_note": KAPPA_NOTE,
         "estimate_time_s": estimate.time_s,
         "estimate_memory_bytes": int(estimate.memory_bytes),
+        "robot_warnings": tuple(robot_warnings(scenario)),
     }
     if feasible:
         b = thm6_bounds(law, x, y, heading)
@@ -180,6 +203,7 @@ def format_report(result: CheckResult) -> str:
             f"this plant follows {robust['plant_gain_limit_per_s']:.3g} 1/s"
             + (" (the gain cap holds it there)" if robust["gain_cap"] else "; expect chatter or a breach")
         )
+    lines += [f"WARNING            {warning}" for warning in report["robot_warnings"]]
     lines.append(f"note               {report['kappa_note']}")
     need = describe_need(result.estimate_time_s, result.estimate_memory_bytes)
     lines.append(f"run estimate       {need} (without video)")

@@ -170,6 +170,10 @@ class CheckResult(_Result):
     kappa_note: str = _key("how kappa acts")
     estimate_time_s: float = _key("estimated run time without video [s]")
     estimate_memory_bytes: int = _key("estimated peak memory [bytes]")
+    robot_warnings: tuple[str, ...] = _key(
+        "what the physics robot cannot do in this scenario (tip over, slide), known in advance",
+        default=(),
+    )
 
     @property
     def runnable(self) -> bool:

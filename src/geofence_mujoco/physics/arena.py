@@ -80,6 +80,8 @@ class ArenaNames(NamedTuple):
     top_camera: str
     track_camera: str
     floor_geom: str
+    left_wheel_geom: str
+    right_wheel_geom: str
     wall_prefix: str
 
 
@@ -102,6 +104,8 @@ def arena_names(preset: str = DEFAULT_PRESET) -> ArenaNames:
         top_camera="top",
         track_camera="track",
         floor_geom="floor",
+        left_wheel_geom="left_wheel",
+        right_wheel_geom="right_wheel",
         wall_prefix="fence_wall_",
     )
 

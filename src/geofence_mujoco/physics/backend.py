@@ -6,8 +6,14 @@ speeds to the velocity actuators' angular speeds (v / wheel radius) is the model
 integrates the contact dynamics at ``physics.timestep`` for ``1 / controller.rate_hz`` per
 control step. The true pose is read from the ``pose``
 site (the motion-capture marker) after refreshing kinematics, so it is the pose at the end
-of the step, not one physics step old. Any MuJoCo warning or non-finite state ends the run
-with a :class:`~geofence_mujoco.errors.SimulationError`.
+of the step, not one physics step old.
+
+After every control step the plant checks that the run can still be trusted, and ends it with
+a :class:`~geofence_mujoco.errors.SimulationError` naming the time of that step (from its own
+step counter: MuJoCo's ``data.time`` restarts when it resets a diverged state) when MuJoCo
+warned (a diverged or non-finite state, which MuJoCo resets), the chassis tipped over
+(:data:`MAX_TILT_DEG`) or a wheel left the floor (:data:`WHEEL_AIRBORNE_LIMIT_S`). The step's
+state is never logged, so the run's log and summary hold only the steps before it.
 """
 
 from __future__ import annotations
@@ -27,6 +33,23 @@ from geofence_mujoco.wheels import WheelCommand
 
 MODEL_CACHE_SIZE = 8
 """Compiled arenas kept per process (one per distinct geometry) [-]."""
+
+MAX_TILT_DEG = 30.0
+"""Largest lean of the chassis from upright [deg] before the run counts it as tipped over.
+
+Half the static tip-over angle of the Khepera IV model (58 deg over a caster, 60 deg over a
+wheel, :func:`~geofence_mujoco.physics.layout.tip_angles_rad`) and under the TurtleBot3
+Burger's 37 deg: a robot leaning this far rests on one wheel or a caster edge, no longer on
+both wheels. An upright robot leans far less: 0.04 deg at most in ``khepera_saturation_stress``
+(Khepera, e-puck, TurtleBot3, with the wall), 0.5 deg for the least stable dimensions
+validation accepts; a 1 mm body turned over to 135 deg within 5 s."""
+
+WHEEL_AIRBORNE_LIMIT_S = 0.05
+"""Longest time a wheel may be without floor contact [s] (checked at each control step's end).
+
+A wheel that long off the floor has risen g t^2 / 2 = 12 mm under gravity alone: the robot
+is rocking or flying, no longer driving. The accepted dimensions kept both wheels down at every
+control step of ``khepera_saturation_stress``; the rocking ones lifted a wheel for up to 0.35 s."""
 
 WARNING_NAMES = {
     int(value): name for name, value in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
@@ -96,6 +119,15 @@ class PhysicsPlant:
         self.warnings: list[str] = []
         self._radius_m = scenario.robot.dimensions.wheel_radius_m
         self._substeps = round(scenario.control_period_s / scenario.physics.timestep)
+        self._period_s = self._substeps * scenario.physics.timestep
+        self._steps = 0
+        self._chassis = self.model.body(n.robot_body).id
+        self._floor = self.model.geom(n.floor_geom).id
+        self._wheels = {
+            "left": self.model.geom(n.left_wheel_geom).id,
+            "right": self.model.geom(n.right_wheel_geom).id,
+        }
+        self._airborne_s = dict.fromkeys(self._wheels, 0.0)
         self._act_left = self.model.actuator(n.left_actuator).id
         self._act_right = self.model.actuator(n.right_actuator).id
         self._site = self.model.site(n.pose_site).id
@@ -134,15 +166,45 @@ class PhysicsPlant:
         """Step the physics for one control period and check its health."""
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
         mujoco.mj_kinematics(self.model, self.data)
+        self._steps += 1
         self._check_health()
+
+    def tilt_deg(self) -> float:
+        """Lean of the chassis from upright [deg]: the angle of its up axis from +z."""
+        up_z = float(self.data.xmat[self._chassis][8])
+        return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
 
     def qpos(self) -> np.ndarray:
         """A copy of the generalised positions (for video frames)."""
         return self.data.qpos.copy()
 
     def _check_health(self) -> None:
-        """MuJoCo's own checks flag non-finite or huge qpos, qvel and qacc as warnings."""
+        """End the run at the first step MuJoCo warned about, tipped the robot or lifted a wheel."""
+        t_s = self._steps * self._period_s
         counts = self.data.warning.number
         if counts.any():
             self.warnings = [f"{WARNING_NAMES.get(i, str(i))} ({int(c)})" for i, c in enumerate(counts) if c]
-            raise SimulationError(f"MuJoCo warned at t = {self.data.time:.3f} s: {', '.join(self.warnings)}")
+            raise SimulationError(
+                f"the physics diverged in the control step ending at t = {t_s:.3f} s (MuJoCo warned "
+                f"{', '.join(self.warnings)} and reset the state); the log ends before that step"
+            )
+        tilt = self.tilt_deg()
+        if tilt > MAX_TILT_DEG:
+            raise SimulationError(
+                f"the robot tipped over at t = {t_s:.3f} s: its chassis leans {tilt:.0f} deg "
+                f"(more than {MAX_TILT_DEG:g} deg); the log ends before that step"
+            )
+        self._check_wheels_down(t_s)
+
+    def _check_wheels_down(self, t_s: float) -> None:
+        """Count each wheel's time off the floor; end the run past :data:`WHEEL_AIRBORNE_LIMIT_S`."""
+        pairs = self.data.contact.geom[: self.data.ncon]
+        on_floor = set(pairs[(pairs == self._floor).any(axis=1)].ravel().tolist())
+        for side, geom in self._wheels.items():
+            self._airborne_s[side] = 0.0 if geom in on_floor else self._airborne_s[side] + self._period_s
+            if self._airborne_s[side] >= WHEEL_AIRBORNE_LIMIT_S - 1e-9:
+                raise SimulationError(
+                    f"the {side} wheel left the floor: no contact for {self._airborne_s[side]:.3f} s "
+                    f"at t = {t_s:.3f} s (at most {WHEEL_AIRBORNE_LIMIT_S:g} s); the log ends before "
+                    "that step"
+                )

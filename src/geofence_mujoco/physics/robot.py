@@ -8,14 +8,8 @@ model: ``models/<preset>/<preset>.xml`` are its output for the presets' own numb
 stale).
 
 Everything that is not one of those numbers (wheel mass and width, casters, shell clearance,
-servo gain, torque limit, decoration) is the Khepera IV's detail (``models/khepera4/README.md``)
-scaled to the robot: lengths tied to the wheel by ``wheel_radius / 0.021``, lengths across the
-body by ``body_radius / 0.0704``, heights by ``body_height / 0.0577``, masses by
-``mass / 0.54``. The servo gain scales with the wheel's reflected inertia (mass x radius^2), so
-the velocity loop keeps the Khepera's 2.4 ms time constant; the torque limit with
-mass x radius, so every robot has the Khepera's acceleration limit (about 2.7 m/s^2, Webots
-``Khepera4.proto``) well below traction and tipping. For the Khepera's own numbers every scale
-is exactly 1.0 and the model is the Khepera IV model of ``models/khepera4/README.md``.
+servo gain, torque limit) is derived by :func:`~geofence_mujoco.physics.layout.layout`, which
+scales the Khepera IV's detail to the robot; this module adds the decoration and writes the MJCF.
 """
 
 from __future__ import annotations
@@ -23,52 +17,12 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import NamedTuple
 
 from dm_control import mjcf
 
 from geofence_mujoco.paths import robot_xml_path
+from geofence_mujoco.physics.layout import WHEEL_FRICTION, RobotLayout, layout
 from geofence_mujoco.robots import DEFAULT_PRESET, PRESETS, RobotDimensions
-
-REFERENCE = PRESETS["khepera4"]
-"""The robot whose detail numbers every robot's are scaled from (scales 1.0 for it)."""
-
-REF_WHEEL_MASS_KG = 0.01
-"""Mass of one wheel [kg]: Webots ``Khepera4.proto``."""
-
-REF_WHEEL_INERTIA_WIDTH_M = 0.008
-"""Width of the solid disc a wheel's inertia is computed for [m]: the Khepera wheel's 8 mm."""
-
-REF_WHEEL_COLLISION_HALF_WIDTH_M = 0.001
-"""Half-width of the wheel's collision cylinder [m]. Chosen: a thin O-ring tyre; a wide cylinder
-touches the floor at two rim edges that scrub like torsional friction (README of the model)."""
-
-REF_WHEEL_VISUAL_HALF_WIDTH_M = 0.0035
-"""Half-width of the drawn wheel [m] (7 mm wheel)."""
-
-WHEEL_FRICTION = (1.0, 0.005, 0.0001)
-"""Sliding, torsional, rolling friction of the wheels [-]: rubber on a lab floor (chosen)."""
-
-REF_BODY_ELEVATION_M = 0.0047
-"""Height of the shell's underside above the floor [m]: ARGoS ``KHEPERAIV_BASE_ELEVATION``."""
-
-REF_COLLISION_RAISE_M = 0.001
-"""The collision shell starts this far above the real underside [m], so only wheels and casters
-ever touch the floor (chosen)."""
-
-REF_CASTER_RADIUS_M = 0.005
-"""Radius of the two spherical casters [m]: Webots ``Khepera4.proto``."""
-
-REF_CASTER_OFFSET_M = 0.05
-"""Distance of each caster ahead of / behind the axle [m]: Webots ``Khepera4.proto``."""
-
-REF_VELOCITY_GAIN = 0.05
-"""Velocity-servo gain kv of each wheel [N m s/rad]. Chosen: exact steady-state wheel speed and
-a turn rate within 0.5 % of command (README of the model)."""
-
-REF_TORQUE_LIMIT_NM = 0.0158
-"""Wheel torque limit [N m]: the Webots motor acceleration (130.45 rad/s^2 = 2.74 m/s^2) for half
-the robot's mass; without it a reversal's reaction torque flips the chassis."""
 
 SKIRT_OVERHANG_M = 0.0002
 SKIRT_HALF_HEIGHT_M = 0.0055
@@ -103,67 +57,6 @@ XML_PRECISION = 12
 
 ROOT_JOINT_NAME = "root"
 """Name of the chassis's free joint."""
-
-
-class RobotLayout(NamedTuple):
-    """Every number of the generated model that is derived from the dimensions [m, kg, N m s]."""
-
-    wheel_mass_kg: float
-    chassis_mass_kg: float
-    chassis_inertia: tuple[float, float, float]
-    wheel_inertia: tuple[float, float, float]
-    shell_center_z_m: float
-    shell_half_height_m: float
-    collision_center_z_m: float
-    collision_half_height_m: float
-    wheel_collision_half_width_m: float
-    wheel_visual_half_width_m: float
-    caster_radius_m: float
-    caster_offset_m: float
-    velocity_gain: float
-    torque_limit_nm: float
-    ctrl_limit_rad_s: float
-    wheel_scale: float
-    body_scale: float
-    height_scale: float
-
-
-def layout(dims: RobotDimensions) -> RobotLayout:
-    """Derive the model's numbers from ``dims`` (module docstring: how each one scales)."""
-    wheel = dims.wheel_radius_m / REFERENCE.wheel_radius_m
-    body = dims.body_radius_m / REFERENCE.body_radius_m
-    height = dims.body_height_m / REFERENCE.body_height_m
-    mass = dims.mass_kg / REFERENCE.mass_kg
-    wheel_mass = REF_WHEEL_MASS_KG * mass
-    chassis_mass = dims.mass_kg - 2.0 * wheel_mass
-    elevation = REF_BODY_ELEVATION_M * wheel
-    shell_height = dims.body_height_m - elevation
-    radius = dims.body_radius_m
-    side = chassis_mass * (3.0 * radius**2 + shell_height**2) / 12.0
-    r = dims.wheel_radius_m
-    width = REF_WHEEL_INERTIA_WIDTH_M * wheel
-    wheel_side = wheel_mass * (3.0 * r**2 + width**2) / 12.0
-    collision_bottom = elevation + REF_COLLISION_RAISE_M * wheel
-    return RobotLayout(
-        wheel_mass_kg=wheel_mass,
-        chassis_mass_kg=chassis_mass,
-        chassis_inertia=(side, side, chassis_mass * radius**2 / 2.0),
-        wheel_inertia=(wheel_side, wheel_mass * r**2 / 2.0, wheel_side),
-        shell_center_z_m=elevation + shell_height / 2.0,
-        shell_half_height_m=shell_height / 2.0,
-        collision_center_z_m=collision_bottom + (dims.body_height_m - collision_bottom) / 2.0,
-        collision_half_height_m=(dims.body_height_m - collision_bottom) / 2.0,
-        wheel_collision_half_width_m=REF_WHEEL_COLLISION_HALF_WIDTH_M * wheel,
-        wheel_visual_half_width_m=REF_WHEEL_VISUAL_HALF_WIDTH_M * wheel,
-        caster_radius_m=REF_CASTER_RADIUS_M * wheel,
-        caster_offset_m=REF_CASTER_OFFSET_M * body,
-        velocity_gain=REF_VELOCITY_GAIN * mass * wheel * wheel,
-        torque_limit_nm=REF_TORQUE_LIMIT_NM * mass * wheel,
-        ctrl_limit_rad_s=dims.wheel_speed_limit_mps / r,
-        wheel_scale=wheel,
-        body_scale=body,
-        height_scale=height,
-    )
 
 
 def _defaults(root: mjcf.RootElement, preset: str, lay: RobotLayout, dims: RobotDimensions) -> None:
