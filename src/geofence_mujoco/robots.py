@@ -9,6 +9,7 @@ table, Menagerie-style.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -44,7 +45,8 @@ class RobotDimensions:
     def __post_init__(self) -> None:
         for name in ("wheel_radius_m", "wheel_separation_m", "body_radius_m", "body_height_m", "mass_kg"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+            real = isinstance(value, numbers.Real) and not isinstance(value, bool)
+            if not (real and math.isfinite(value) and value > 0.0):
                 raise ModelError("must be a finite number > 0", quantity=name, value=value)
         if not self.wheel_speed_limit_mps > 0.0:
             limit = self.wheel_speed_limit_mps

@@ -15,12 +15,16 @@ import dataclasses
 import difflib
 import functools
 import math
+import numbers
+import os
 import re
+import stat
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from geofence_mujoco import yamlio
@@ -57,8 +61,18 @@ MAX_LATENCY_STEPS = 100_000
 # --- field checkers ---------------------------------------------------------------------
 
 
+def _is_real(value: Any) -> bool:
+    """A real number: Python's or numpy's ints and floats (``np.float32(0.5)``), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _is_integer(value: Any) -> bool:
+    """An integer: Python's or numpy's (``np.int64(3)``), not a bool."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+
+
 def _number(value: Any, path: str, what: str, allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if not _is_real(value):
         raise ConfigError(path, value, f"must be {what}")
     try:
         x = float(value)
@@ -130,7 +144,7 @@ def _int(default: Any = dataclasses.MISSING, *, doc: str, ge: int = 0, le: int, 
     what = f"an integer >= {ge} and <= {le}"
 
     def check(value: Any, path: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or not ge <= value <= le:
+        if not _is_integer(value) or not ge <= value <= le:
             raise ConfigError(path, value, f"must be {what}")
         return int(value)
 
@@ -163,7 +177,7 @@ def _xy(default: Any = dataclasses.MISSING, *, doc: str) -> Any:
     what = f"a list of two finite numbers [x, y], each in [-{MAX_COORDINATE_M:g}, {MAX_COORDINATE_M:g}] [m]"
 
     def check(value: Any, path: str) -> tuple[float, float]:
-        if not isinstance(value, list | tuple) or len(value) != 2:
+        if not isinstance(value, list | tuple | np.ndarray) or len(value) != 2:
             raise ConfigError(path, value, f"must be {what}")
         xy = tuple(_number(v, path, what) for v in value)
         if any(abs(v) > MAX_COORDINATE_M for v in xy):
@@ -256,11 +270,22 @@ class Section:
 
     Each scalar field carries its check (``_num``, ``_choice``, ...), each nested section must
     be an instance of its class, so ``dataclasses.replace`` can no more build an invalid
-    scenario than the YAML loader can. Errors name the field relative to the section; the
-    loader adds the section's path (:meth:`ConfigError.prefixed`).
+    scenario than the YAML loader can. Every section class sits at one place in a scenario,
+    :attr:`PATH`, so its errors name the dotted field (``robot.speed``) however it was built;
+    :meth:`_validate` holds a section's checks across fields.
     """
 
+    PATH: typing.ClassVar[str] = ""
+    """Where the section sits in a scenario (``robot.start``); empty for the scenario itself."""
+
     def __post_init__(self) -> None:
+        try:
+            self._check_fields()
+            self._validate()
+        except ConfigError as err:
+            raise err.prefixed(self.PATH) from None
+
+    def _check_fields(self) -> None:
         hints = _type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)
@@ -272,10 +297,15 @@ class Section:
             if dataclasses.is_dataclass(kind) and not isinstance(value, kind):
                 raise ConfigError(f.name, value, f"must be a {kind.__name__} section")
 
+    def _validate(self) -> None:
+        """Checks that involve several fields (none by default)."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class OrbitSpec(Section):
     """The desired circle C."""
+
+    PATH: typing.ClassVar[str] = "geometry.orbit"
 
     center: tuple[float, float] = _xy(doc="centre of the desired orbit C")
     radius: float = _num(doc="radius r_d of C", ge=MIN_RADIUS_M, le=MAX_RADIUS_M, unit="m")
@@ -286,6 +316,8 @@ class OrbitSpec(Section):
 class FenceSpec(Section):
     """The geofence C'."""
 
+    PATH: typing.ClassVar[str] = "geometry.fence"
+
     center: tuple[float, float] = _xy(doc="centre of the geofence C' (not the orbit's)")
     radius: float = _num(doc="radius of C'; must enclose C", ge=MIN_RADIUS_M, le=MAX_RADIUS_M, unit="m")
 
@@ -294,6 +326,8 @@ class FenceSpec(Section):
 class GeometrySpec(Section):
     """Orbit and fence in the world frame."""
 
+    PATH: typing.ClassVar[str] = "geometry"
+
     orbit: OrbitSpec = _section(doc="the desired circle C")
     fence: FenceSpec = _section(doc="the geofence C'")
 
@@ -301,6 +335,8 @@ class GeometrySpec(Section):
 @dataclass(frozen=True, kw_only=True)
 class StartSpec(Section):
     """Initial pose."""
+
+    PATH: typing.ClassVar[str] = "robot.start"
 
     x: float = _num(doc="start x", ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M, unit="m")
     y: float = _num(doc="start y", ge=-MAX_COORDINATE_M, le=MAX_COORDINATE_M, unit="m")
@@ -321,6 +357,8 @@ DIMENSION_KEYS = {
 class RobotSpec(Section):
     """The robot and its drive: a preset (:mod:`geofence_mujoco.robots`) whose numbers any of
     the dimension keys override; :attr:`dimensions` holds the result."""
+
+    PATH: typing.ClassVar[str] = "robot"
 
     start: StartSpec = _section(doc="initial pose (inside the fence)")
     speed: float = _num(doc="forward speed v, below the wheel limit", gt=0.0, le=MAX_SPEED_MPS, unit="m/s")
@@ -348,8 +386,7 @@ class RobotSpec(Section):
     mass: float | None = _num(None, doc="total mass (physics backend)", gt=0.0, le=MAX_MASS_KG, unit="kg")
     prealign: bool = _flag(False, doc="turn in place to a feasible heading first")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _validate(self) -> None:
         limit = self.dimensions.wheel_speed_limit_mps
         if self.speed >= limit:
             raise ConfigError(
@@ -380,6 +417,8 @@ class RobotSpec(Section):
 class RobustSpec(Section):
     """The robust layer (module ``robust``); ``enabled: false`` runs the paper's law as printed."""
 
+    PATH: typing.ClassVar[str] = "controller.robust"
+
     enabled: bool = _flag(True, doc="false: the paper's law exactly as printed")
     gain_cap: bool = _flag(True, doc="cap the barrier gain at max_gain")
     course_compensation: bool = _flag(True, doc="steer the velocity: online sideslip estimate")
@@ -395,6 +434,8 @@ class RobustSpec(Section):
 @dataclass(frozen=True, kw_only=True)
 class ControllerSpec(Section):
     """The Möbius barrier law and its loop."""
+
+    PATH: typing.ClassVar[str] = "controller"
 
     kappa: float | str = _num_or_auto(
         doc="barrier gain (transformed plane); auto: from the plant's gain limit", gt=0.0, le=MAX_GAIN
@@ -425,6 +466,8 @@ class ControllerSpec(Section):
 class SensorsSpec(Section):
     """Pose measurement noise (motion-capture-like)."""
 
+    PATH: typing.ClassVar[str] = "sensors"
+
     position_noise_std: float = _num(0.0, doc="per axis, on the measured pose", ge=0.0, le=1.0, unit="m")
     heading_noise_std_deg: float = _num(0.0, doc="on the measured heading", ge=0.0, le=90.0, unit="deg")
     seed: int = _int(0, doc="noise seed", le=MAX_SEED)
@@ -442,6 +485,8 @@ Quality = typing.Literal["fast", "high"]
 class VideoSpec(Section):
     """MP4 output."""
 
+    PATH: typing.ClassVar[str] = "video"
+
     enabled: bool = _flag(True, doc="write the MP4 (also --no-video)")
     fps: float = _num(30.0, doc="frame rate", ge=1.0, le=240.0, unit="frames/s")
     width: int = _int(1280, doc="even", ge=MIN_VIDEO_SIDE_PX, le=MAX_VIDEO_SIDE_PX, unit="px")
@@ -452,8 +497,7 @@ class VideoSpec(Section):
     transformed_inset: bool = _flag(True, doc="inset of the transformed plane")
     path: str = _path("", doc="MP4 path inside the run folder; empty: video.mp4")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _validate(self) -> None:
         for name in ("width", "height"):
             value = getattr(self, name)
             if value % 2:
@@ -467,6 +511,8 @@ class VideoSpec(Section):
 @dataclass(frozen=True, kw_only=True)
 class PhysicsSpec(Section):
     """MuJoCo settings (physics backend only)."""
+
+    PATH: typing.ClassVar[str] = "physics"
 
     timestep: float = _num(0.002, doc="MuJoCo timestep", ge=1e-6, le=0.01, unit="s")
     wall: bool = _flag(False, doc="a real wall on the fence (the robot can hit it)")
@@ -496,8 +542,7 @@ class Scenario(Section):
     video: VideoSpec = _section(VideoSpec, doc="MP4 output")
     physics: PhysicsSpec = _section(PhysicsSpec, doc="MuJoCo settings (physics backend only)")
 
-    def __post_init__(self) -> None:
-        super().__post_init__()
+    def _validate(self) -> None:
         if self.backend == "physics" and math.isinf(self.robot.dimensions.wheel_speed_limit_mps):
             raise ConfigError(
                 "robot.wheel_speed_limit",
@@ -660,10 +705,7 @@ def _build(cls: type, data: Any, path: str) -> Any:
                 kwargs[name] = _build(kind, {}, where)
             continue
         kwargs[name] = _build(kind, data[name], where) if dataclasses.is_dataclass(kind) else data[name]
-    try:
-        return cls(**kwargs)
-    except ConfigError as err:
-        raise err.prefixed(path) from None
+    return cls(**kwargs)
 
 
 def parse_override(item: str, example: str = "robot.speed=0.3") -> tuple[str, Any]:
@@ -711,15 +753,37 @@ def _yaml_problem(err: yaml.YAMLError) -> str:
     return f"{getattr(err, 'problem', None) or 'syntax error'}{where}"
 
 
+def _read_regular_file(path: Path, limit: int) -> bytes:
+    """Up to ``limit`` bytes of ``path``; ConfigError unless it is a regular file.
+
+    The file is opened without blocking and checked on the open descriptor, so a FIFO with
+    no writer (or a device, a folder) is refused at once instead of hanging the read.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        regular = stat.S_ISREG(os.fstat(fd).st_mode)
+    except OSError:
+        os.close(fd)
+        raise
+    if not regular:
+        os.close(fd)
+        raise ConfigError(
+            "scenario", str(path), "is not a regular file (a folder, FIFO or device); give a YAML file"
+        )
+    with os.fdopen(fd, "rb") as fh:
+        return fh.read(limit)
+
+
 def read_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML mapping with :func:`yamlio.load`; ConfigError on a missing or bad file."""
     p = Path(path)
     try:
-        with p.open("rb") as fh:
-            raw = fh.read(yamlio.MAX_INPUT_BYTES + 1)
+        raw = _read_regular_file(p, yamlio.MAX_INPUT_BYTES + 1)
         text = raw.decode("utf-8")
     except FileNotFoundError:
         raise ConfigError("scenario", str(p), "file not found") from None
+    except ConfigError:
+        raise
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ConfigError("scenario", str(p), f"cannot be read ({err.__class__.__name__})") from None
     if len(raw) > yamlio.MAX_INPUT_BYTES:
