@@ -139,3 +139,103 @@ def test_divergence_error_carries_the_rows_before_it(monkeypatch):
     rows = info.value.partial.columns
     assert len(rows["t"]) == 5
     assert np.all(np.abs(rows["x"]) < 2.0)
+
+
+# --- row 19: inputs that are not regular files ---------------------------------------------
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_fifo_scenario_is_refused_without_blocking(tmp_path, capsys):
+    fifo = tmp_path / "scenario.yaml"
+    os.mkfifo(fifo)
+    assert main(["check", str(fifo)]) == 2
+    err = capsys.readouterr().err
+    assert "not a regular file" in err and err.count("\n") == 1
+
+
+def test_folder_scenario_is_refused_as_not_a_file(tmp_path):
+    with pytest.raises(ConfigError, match="not a regular file"):
+        load_scenario(tmp_path)
+
+
+# --- row 18 (part): numpy numbers, section paths -------------------------------------------
+
+
+@pytest.mark.parametrize("value", [np.float32(0.25), np.float64(0.25), np.float16(0.25)])
+def test_numpy_floats_are_numbers(value):
+    robot = dataclasses.replace(_khepera().robot, speed=value)
+    assert robot.speed == 0.25 and type(robot.speed) is float
+
+
+@pytest.mark.parametrize("value", [np.int64(7), np.int8(7), np.uint16(7)])
+def test_numpy_ints_are_numbers(value):
+    sensors = dataclasses.replace(_khepera().sensors, seed=value, position_noise_std=value / 1000)
+    assert sensors.seed == 7 and type(sensors.seed) is int
+    assert sensors.position_noise_std == pytest.approx(0.007)
+
+
+@pytest.mark.parametrize("value", [np.bool_(True), True, 1j, np.complex64(1)])
+def test_bools_and_complex_are_not_numbers(value):
+    with pytest.raises(ConfigError, match="robot.speed"):
+        dataclasses.replace(_khepera().robot, speed=value)
+
+
+@pytest.mark.parametrize(
+    ("section", "change", "field"),
+    [
+        ("robot", {"speed": -1}, "robot.speed"),
+        ("robot.start", {"x": 1e9}, "robot.start.x"),
+        ("controller.robust", {"max_gain": -1}, "controller.robust.max_gain"),
+        ("video", {"width": 101}, "video.width"),
+        ("geometry.orbit", {"direction": "up"}, "geometry.orbit.direction"),
+    ],
+)
+def test_replace_names_the_dotted_field(section, change, field):
+    node = _khepera()
+    for part in section.split("."):
+        node = getattr(node, part)
+    with pytest.raises(ConfigError) as info:
+        dataclasses.replace(node, **change)
+    assert info.value.field == field
+
+
+# --- frictions: messages in the user's terms -----------------------------------------------
+
+
+def test_check_prints_the_comparison_that_holds(capsys):
+    assert main(["check", str(KHEPERA), "--set", "robot.start.heading_deg=150"]) == 1
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("|E(0)|"))
+    assert "INFEASIBLE (>= delta' = 0.130445)" in line
+    assert main(["check", str(KHEPERA)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("|E(0)|"))
+    assert "feasible (< delta' = 0.130445)" in line
+
+
+def test_intersecting_fence_is_told_with_centres_radii_and_gap():
+    with pytest.raises(ConfigError) as info:
+        _khepera("robot.start.x=0.5", "robot.start.y=0.05", "geometry.fence.radius=1.2")
+    text = str(info.value)
+    assert info.value.field == "geometry.fence"
+    assert "lambda" not in text and "'radius': 1.2" in text and "gap" in text and "-0.3 m" in text
+
+
+def test_concentric_fence_shows_the_centre_given():
+    with pytest.raises(ConfigError) as info:
+        _khepera(
+            "geometry.orbit.center=[0.2,-0.1]", "geometry.fence.center=[0.2,-0.1]",
+            "robot.start.x=0.5", "robot.start.y=0.0",
+        )  # fmt: skip
+    assert info.value.field == "geometry.fence.center"
+    assert info.value.value == [0.2, -0.1]
+
+
+def test_empty_section_means_every_default(write_scenario):
+    data = scenario_dict()
+    data["sensors"] = None
+    data["video"] = None
+    scenario = load_scenario(write_scenario(data))
+    assert scenario.sensors.seed == 0 and scenario.video.width == 1280
+    data["controller"] = None
+    with pytest.raises(ConfigError) as info:
+        load_scenario(write_scenario(data))
+    assert info.value.field == "controller.kappa"

@@ -272,9 +272,28 @@ class GeofenceGeometry:
     def __post_init__(self) -> None:
         if self.root not in ROOTS:
             raise ModelError(f"must be one of {list(ROOTS)}", quantity="root", value=self.root)
-        enclosure = classify(self.lam, self.mu)
-        mobius_roots(self.lam, self.mu)
+        try:
+            enclosure = classify(self.lam, self.mu)
+            mobius_roots(self.lam, self.mu)
+        except GeometryError as err:
+            raise self._in_world_terms(err) from None
         check_resolution(self.orbit, self.fence, enclosure)
+
+    def _in_world_terms(self, err: GeometryError) -> GeometryError:
+        """``err`` (in the standard form's lambda and mu) restated with the circles as given."""
+        fence, orbit = self.fence, self.orbit
+        if err.quantity == "fence.center":
+            return GeometryError(err.reason, quantity="fence.center", value=list(fence.center_xy_m))
+        offset_m = abs(fence.center - orbit.center)
+        gap_m = fence.radius_m - orbit.radius_m - offset_m
+        return GeometryError(
+            f"{err.reason.split(';')[0]}: the orbit has centre {list(orbit.center_xy_m)} and radius "
+            f"{orbit.radius_m:g} m, {offset_m:.4g} m from the fence's centre, so the gap fence radius "
+            f"- orbit radius - centre distance is {gap_m:.4g} m; the fence must enclose the orbit "
+            "with a gap > 0",
+            quantity="fence",
+            value={"center": list(fence.center_xy_m), "radius": fence.radius_m},
+        )
 
     def require_fence_encloses_orbit(self) -> None:
         """Raise GeometryError unless the fence encloses the orbit (what the controller needs)."""

@@ -173,9 +173,10 @@ def format_report(result: CheckResult) -> str:
     else:
         lines.append("robust layer       off: the paper's law as printed")
     delta_name = "delta'" if robust["margin"] is not None else "delta_T"
+    delta = robust["delta_robust"] if robust["margin"] is not None else report["delta_T"]
+    verdict = "feasible (<" if report["feasible"] else "INFEASIBLE (>="
     lines += [
-        f"|E(0)|             {report['E0']:.6g} -> {'feasible' if report['feasible'] else 'INFEASIBLE'}"
-        f" (< {delta_name})",
+        f"|E(0)|             {report['E0']:.6g} -> {verdict} {delta_name} = {delta:.6g})",
         f"heading window     {window} deg (width {report['heading_window_width_deg']:.2f}, "
         f"best {report['best_heading_deg']:.2f}, start {report['heading_deg']:g})",
     ]

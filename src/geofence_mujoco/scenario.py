@@ -689,6 +689,10 @@ def _type_hints(cls: type) -> dict[str, Any]:
 
 
 def _build(cls: type, data: Any, path: str) -> Any:
+    """The section ``cls`` at ``path`` from its raw mapping; an empty section (YAML's null, a
+    key with nothing under it) means every key at its default."""
+    if data is None and path:
+        data = {}
     if not isinstance(data, dict):
         raise ConfigError(path or "scenario", data, "must be a mapping of keys to values")
     hints = _type_hints(cls)
