@@ -37,7 +37,6 @@ def _khepera(*overrides: str):
         (["robot.body_radius=10"], "robot.body_radius", "smaller than the fence's radius"),
         (["robot.wheel_separation=0.02", "robot.body_radius=0.03"], "robot.wheel_separation", "sideways"),
         (["robot.wheel_separation=0.023", "robot.body_radius=0.015"], "robot.body_radius", "casters"),
-        (["robot.start.x=-1.05", "robot.start.y=0.0"], "robot.start", "body disc"),
     ],
 )
 def test_robot_that_cannot_stand_or_fit_is_refused(overrides, field, words):

@@ -559,8 +559,15 @@ class Scenario(Section):
                 )
         if self.backend == "physics":
             self._require_buildable_robot()
-        self._require_start_inside()
+        start = complex(self.robot.start.x, self.robot.start.y)
         fence = self.geometry.fence
+        if abs(start - complex(*fence.center)) >= fence.radius:
+            raise ConfigError(
+                "robot.start",
+                {"x": self.robot.start.x, "y": self.robot.start.y},
+                f"must lie strictly inside the fence (centre {list(fence.center)}, "
+                f"radius {fence.radius:g} m)",
+            )
         if self.controller.fence_margin >= fence.radius:
             raise ConfigError(
                 "controller.fence_margin",
@@ -568,6 +575,7 @@ class Scenario(Section):
                 f"must be smaller than geometry.fence.radius = {fence.radius:g} m",
             )
         _ = self.law_geometry
+        self._require_body_inside()
 
     def _require_buildable_robot(self) -> None:
         """The generated MuJoCo robot must carry its wheels and stand on them (physics.layout)."""
@@ -579,29 +587,17 @@ class Scenario(Section):
                 f"robot.{key}", err.value, f"{err.reason} (robot.preset = {self.robot.preset})"
             ) from None
 
-    def _require_start_inside(self) -> None:
-        """The start must lie strictly inside the fence, and the body disc must fit in it; on the
-        physics backend, whose body is a real shell, the start's body disc must lie inside too
-        (the kinematic backend's body disc is only judged, as ``body_contained``)."""
-        start = complex(self.robot.start.x, self.robot.start.y)
+    def _require_body_inside(self) -> None:
+        """The body disc must fit in the fence. (A start whose disc crosses the fence line is
+        allowed: the run reports it as ``body_contained: false`` from the first step.)"""
         fence = self.geometry.fence
         body_m = self.robot.dimensions.body_radius_m
-        where = f"(centre {list(fence.center)}, radius {fence.radius:g} m)"
         if body_m >= fence.radius:
-            raise ConfigError("robot.body_radius", body_m, f"must be smaller than the fence's radius {where}")
-        gap_m = fence.radius - abs(start - complex(*fence.center))
-        if gap_m <= 0.0:
             raise ConfigError(
-                "robot.start",
-                {"x": self.robot.start.x, "y": self.robot.start.y},
-                f"must lie strictly inside the fence {where}",
-            )
-        if gap_m <= body_m and self.backend == "physics":
-            raise ConfigError(
-                "robot.start",
-                {"x": self.robot.start.x, "y": self.robot.start.y},
-                f"is {gap_m:.4g} m inside the fence {where}: the body disc (robot.body_radius = "
-                f"{body_m:g} m) must lie strictly inside it too",
+                "robot.body_radius",
+                body_m,
+                f"must be smaller than the fence's radius (centre {list(fence.center)}, "
+                f"radius {fence.radius:g} m)",
             )
 
     @functools.cached_property

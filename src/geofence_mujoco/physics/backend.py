@@ -12,7 +12,7 @@ After every control step the plant checks that the run can still be trusted, and
 a :class:`~geofence_mujoco.errors.SimulationError` naming the time of that step (from its own
 step counter: MuJoCo's ``data.time`` restarts when it resets a diverged state) when MuJoCo
 warned (a diverged or non-finite state, which MuJoCo resets), the chassis tipped over
-(:data:`MAX_TILT_DEG`) or a wheel left the floor (:data:`WHEEL_AIRBORNE_LIMIT_S`). The step's
+(:data:`MAX_TILT_DEG`) or a wheel left the floor (:data:`WHEEL_LIFT_SHARE`). The step's
 state is never logged, so the run's log and summary hold only the steps before it.
 """
 
@@ -44,12 +44,16 @@ both wheels. An upright robot leans far less: 0.04 deg at most in ``khepera_satu
 (Khepera, e-puck, TurtleBot3, with the wall), 0.5 deg for the least stable dimensions
 validation accepts; a 1 mm body turned over to 135 deg within 5 s."""
 
-WHEEL_AIRBORNE_LIMIT_S = 0.05
-"""Longest time a wheel may be without floor contact [s] (checked at each control step's end).
+WHEEL_LIFT_SHARE = 0.5
+"""Highest a wheel's lowest point may rise above the floor, as a share of the wheel radius [-]
+(10.5 mm for the Khepera IV), checked at each control step's end.
 
-A wheel that long off the floor has risen g t^2 / 2 = 12 mm under gravity alone: the robot
-is rocking or flying, no longer driving. The accepted dimensions kept both wheels down at every
-control step of ``khepera_saturation_stress``; the rocking ones lifted a wheel for up to 0.35 s."""
+Higher than that the robot is bouncing or flying, no longer driving. Measured: in
+``khepera_saturation_stress`` (also with the least stable accepted dimensions, 0.02 m body and
+0.03 m wheel separation) no wheel ever rose above the floor; the viewer's 15 N push (2.8 g
+sideways on the Khepera) hops it 5.7 mm and it recovers; a 1 cm body rocked its wheels 8 mm
+up before validation refused it. A contact flag is no test: under the push a wheel loses
+contact for 50 ms while the robot stays upright."""
 
 WARNING_NAMES = {
     int(value): name for name, value in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
@@ -122,12 +126,11 @@ class PhysicsPlant:
         self._period_s = self._substeps * scenario.physics.timestep
         self._steps = 0
         self._chassis = self.model.body(n.robot_body).id
-        self._floor = self.model.geom(n.floor_geom).id
         self._wheels = {
-            "left": self.model.geom(n.left_wheel_geom).id,
-            "right": self.model.geom(n.right_wheel_geom).id,
+            "left": int(self.model.geom(n.left_wheel_geom).bodyid[0]),
+            "right": int(self.model.geom(n.right_wheel_geom).bodyid[0]),
         }
-        self._airborne_s = dict.fromkeys(self._wheels, 0.0)
+        self._lift_limit_m = WHEEL_LIFT_SHARE * self._radius_m
         self._act_left = self.model.actuator(n.left_actuator).id
         self._act_right = self.model.actuator(n.right_actuator).id
         self._site = self.model.site(n.pose_site).id
@@ -196,15 +199,15 @@ class PhysicsPlant:
             )
         self._check_wheels_down(t_s)
 
+    def wheel_lift_m(self) -> dict[str, float]:
+        """Height of each wheel's lowest point above the floor (z = 0) [m]; about 0 when down."""
+        return {side: float(self.data.xpos[body][2]) - self._radius_m for side, body in self._wheels.items()}
+
     def _check_wheels_down(self, t_s: float) -> None:
-        """Count each wheel's time off the floor; end the run past :data:`WHEEL_AIRBORNE_LIMIT_S`."""
-        pairs = self.data.contact.geom[: self.data.ncon]
-        on_floor = set(pairs[(pairs == self._floor).any(axis=1)].ravel().tolist())
-        for side, geom in self._wheels.items():
-            self._airborne_s[side] = 0.0 if geom in on_floor else self._airborne_s[side] + self._period_s
-            if self._airborne_s[side] >= WHEEL_AIRBORNE_LIMIT_S - 1e-9:
+        """End the run when a wheel has risen more than :data:`WHEEL_LIFT_SHARE` of its radius."""
+        for side, lift_m in self.wheel_lift_m().items():
+            if lift_m > self._lift_limit_m:
                 raise SimulationError(
-                    f"the {side} wheel left the floor: no contact for {self._airborne_s[side]:.3f} s "
-                    f"at t = {t_s:.3f} s (at most {WHEEL_AIRBORNE_LIMIT_S:g} s); the log ends before "
-                    "that step"
+                    f"the {side} wheel left the floor: {lift_m * 1000:.1f} mm up at t = {t_s:.3f} s "
+                    f"(at most {self._lift_limit_m * 1000:.1f} mm); the log ends before that step"
                 )
