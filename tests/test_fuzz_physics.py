@@ -58,7 +58,7 @@ def test_kinematic_start_may_put_the_body_across_the_fence():
 
 
 @pytest.mark.slow
-def test_tip_over_ends_the_run_with_exit_3(tmp_path, capsys):
+def test_falling_robot_ends_the_run_with_exit_3(tmp_path, capsys):
     overrides = [
         "robot.speed=5", "robot.wheel_speed_limit=100", "physics.timestep=0.01",
         "robot.wheel_radius=0.001", "robot.mass=1000", "duration=1.5",
@@ -67,7 +67,8 @@ def test_tip_over_ends_the_run_with_exit_3(tmp_path, capsys):
     code = main(["run", str(KHEPERA), *sets, "--no-video", "--no-progress", "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert code == 3
-    assert "tipped over" in err.splitlines()[-1]
+    last = err.splitlines()[-1]
+    assert last.startswith("simulation error: ") and ("tipped over" in last or "left the floor" in last)
     assert "Traceback" not in err
 
 
