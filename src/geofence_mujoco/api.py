@@ -23,7 +23,7 @@ from typing import Any
 
 from geofence_mujoco.errors import ConfigError, OutputError
 from geofence_mujoco.results import CheckResult, RunResult
-from geofence_mujoco.scenario import Scenario, parse_override, parse_scenario, read_yaml, set_dotted
+from geofence_mujoco.scenario import Scenario, apply_overrides, parse_scenario, read_yaml
 
 MAPPING_SCENARIO_NAME = "scenario"
 """The name of a scenario given as a mapping without a ``name`` key."""
@@ -52,13 +52,7 @@ def load_scenario(
     """
     items = _override_list(overrides)
     data, name = _raw_scenario(path, "path")
-    for index, item in enumerate(items):
-        try:
-            key, value = parse_override(item)
-        except ConfigError as err:
-            raise ConfigError(f"overrides[{index}]", err.value, err.allowed) from None
-        set_dotted(data, key, value)
-    return parse_scenario(data, default_name=name)
+    return parse_scenario(apply_overrides(data, items, "overrides"), default_name=name)
 
 
 def check(scenario: ScenarioSource) -> CheckResult:

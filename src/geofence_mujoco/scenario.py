@@ -727,10 +727,22 @@ def parse_override(item: str, example: str = "robot.speed=0.3") -> tuple[str, An
     return key.strip(), value
 
 
-def apply_overrides(data: dict[str, Any], overrides: typing.Iterable[str]) -> dict[str, Any]:
-    """Apply ``dotted.key=value`` strings (values parsed as YAML) to a raw scenario mapping."""
-    for item in overrides:
-        key, value = parse_override(item)
+def apply_overrides(
+    data: dict[str, Any], overrides: typing.Iterable[str], argument: str | None = None
+) -> dict[str, Any]:
+    """Apply ``dotted.key=value`` strings (values parsed as YAML) to a raw scenario mapping.
+
+    Args:
+        argument: the name a malformed item is reported under, as ``argument[index]`` (the
+            Python API's ``overrides``); None reports the item as ``--set`` does.
+    """
+    for index, item in enumerate(overrides):
+        try:
+            key, value = parse_override(item)
+        except ConfigError as err:
+            if argument is None:
+                raise
+            raise ConfigError(f"{argument}[{index}]", err.value, err.allowed) from None
         set_dotted(data, key, value)
     return data
 
