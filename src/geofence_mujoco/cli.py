@@ -25,7 +25,7 @@ from geofence_mujoco.errors import (
     sigterm_interrupts,
 )
 from geofence_mujoco.output import check_out_dir
-from geofence_mujoco.resources import ANNOUNCE_TIME_S, check_run_budget
+from geofence_mujoco.resources import ANNOUNCE_TIME_S, check_run_budget, check_workers
 from geofence_mujoco.runlog import dumps_json
 from geofence_mujoco.scenario import load_scenario
 
@@ -33,6 +33,32 @@ if TYPE_CHECKING:
     from geofence_mujoco.results import RunSummary
 
 COMMANDS = ("check", "run", "compare", "sweep", "view", "map")
+RUNS_ROOT = Path("runs")
+"""Where ``run`` and ``compare`` write by default (``runs/<name>/``, ``runs/<name>-compare/``)."""
+RESERVED_SUFFIX = "-run"
+"""Appended to a default run folder whose name is that of the default sweep or map root."""
+
+
+def default_out(name: str, suffix: str = "") -> Path:
+    """The default folder of ``run`` (``suffix`` empty) or ``compare`` (``-compare``) for scenario ``name``.
+
+    ``runs/<name><suffix>``, except where that is the default sweep root (``runs/sweeps``) or
+    map root (``runs/maps``), compared the way a case-insensitive file system would; then
+    :data:`RESERVED_SUFFIX` is appended, so that the default roots never nest into each other.
+    """
+    from geofence_mujoco.containment_map import DEFAULT_ROOT as MAP_ROOT
+    from geofence_mujoco.sweep.command import DEFAULT_ROOT as SWEEP_ROOT
+
+    folder = f"{name}{suffix}"
+    reserved = {_fold(root.name) for root in (SWEEP_ROOT, MAP_ROOT) if root.parent == RUNS_ROOT}
+    if _fold(folder) in reserved:
+        folder += RESERVED_SUFFIX
+    return RUNS_ROOT / folder
+
+
+def _fold(name: str) -> str:
+    """``name`` as a case-insensitive file system compares it (trailing dots and spaces dropped)."""
+    return name.rstrip(" .").casefold()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -145,10 +171,9 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _compare(args, scenario)
     if args.command == "view":
         return _view(args, scenario)
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be an integer >= 1")
+    check_workers(args.workers, "--workers")
     _announce(scenario, video=not args.no_video)
-    out_dir = check_out_dir(args.out if args.out is not None else Path("runs") / scenario.name)
+    out_dir = check_out_dir(args.out if args.out is not None else default_out(scenario.name))
     from geofence_mujoco.runner import run_scenario
 
     outcome = run_scenario(
@@ -225,7 +250,7 @@ def _compare(args, first) -> int:
     second = load_scenario(args.scenario, [*args.overrides, *against])
     for scenario in (first, second):
         _announce(scenario, video=not args.no_video)
-    out_dir = check_out_dir(args.out if args.out is not None else Path("runs") / f"{first.name}-compare")
+    out_dir = check_out_dir(args.out if args.out is not None else default_out(first.name, "-compare"))
     report = run_comparison(
         first,
         second,

@@ -14,6 +14,7 @@ from typing import Any
 
 from geofence_mujoco.output import (
     atomic_directory,
+    check_beside_products,
     check_out_dir,
     check_video_path,
     place_file,
@@ -21,10 +22,12 @@ from geofence_mujoco.output import (
 )
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runlog import write_json
-from geofence_mujoco.runner import Simulation, simulate, write_run_folder
+from geofence_mujoco.runner import RUN_PRODUCTS, Simulation, simulate, write_run_folder
 from geofence_mujoco.scenario import Scenario
 
 DEFAULT_AGAINST = ("controller.law=baseline",)
+COMPARE_FILE = "compare.json"
+DEFAULT_VIDEO = "compare.mp4"
 COMPARED_KEYS = (
     "contained", "body_contained", "min_fence_margin_m", "final_orbit_error_m", "converged",
     "convergence_time_s", "max_E_over_delta_T", "saturated_fraction", "max_wheel_speed_mps",
@@ -60,19 +63,20 @@ def run_comparison(
     out_dir = check_out_dir(out_dir)
     if video_path is not None:
         video_path = check_video_path(video_path)
-    rel_video, external_video = video_destination(video_path, first.video.path, out_dir, "compare.mp4")
-    sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
-    labels = [variant_label(s.scenario) for s in sims]
-    if labels[0] == labels[1]:
-        labels = [f"{labels[0]}_a", f"{labels[1]}_b"]
-    report = {
-        "scenario": first.name,
-        "variants": {
-            label: {k: getattr(s.summary, k) for k in COMPARED_KEYS}
-            for label, s in zip(labels, sims, strict=True)
-        },
-    }
+    rel_video, external_video = video_destination(video_path, first.video.path, out_dir, DEFAULT_VIDEO)
+    labels = variant_labels(first, second)
+    if want_video:
+        flag, shown = ("video.path", first.video.path) if video_path is None else ("--video", video_path)
+        check_beside_products(rel_video, compare_products(labels), flag, shown)
     with atomic_directory(out_dir) as staging:
+        sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
+        report = {
+            "scenario": first.name,
+            "variants": {
+                label: {k: getattr(s.summary, k) for k in COMPARED_KEYS}
+                for label, s in zip(labels, sims, strict=True)
+            },
+        }
         for label, sim in zip(labels, sims, strict=True):
             (staging / label).mkdir()
             write_run_folder(sim, staging / label)
@@ -81,10 +85,21 @@ def run_comparison(
             staged.parent.mkdir(parents=True, exist_ok=True)
             report["video"] = render_side_by_side(sims, staged, progress=show)
             report["video"]["path"] = str(external_video or out_dir / rel_video)
-        write_json(staging / "compare.json", report)
+        write_json(staging / COMPARE_FILE, report)
         if want_video and external_video is not None:
             place_file(staged, external_video)
     return report
+
+
+def variant_labels(first: Scenario, second: Scenario) -> list[str]:
+    """The two variants' folder names (``_a`` and ``_b`` appended where they would clash)."""
+    labels = [variant_label(first), variant_label(second)]
+    return [f"{labels[0]}_a", f"{labels[1]}_b"] if labels[0] == labels[1] else labels
+
+
+def compare_products(labels: list[str]) -> list[str]:
+    """Every file a comparison folder holds besides its video and marker (posix paths)."""
+    return [COMPARE_FILE, *(f"{label}/{name}" for label in labels for name in RUN_PRODUCTS)]
 
 
 def render_side_by_side(sims: list[Simulation], out_path: Path, *, progress: bool = False) -> dict[str, Any]:

@@ -15,6 +15,7 @@ from geofence_mujoco.errors import SimulationError
 from geofence_mujoco.kinematic import UnicyclePlant
 from geofence_mujoco.output import (
     atomic_directory,
+    check_beside_products,
     check_out_dir,
     check_video_path,
     place_file,
@@ -22,6 +23,7 @@ from geofence_mujoco.output import (
 )
 from geofence_mujoco.plots import plot_run
 from geofence_mujoco.progress import wants_progress
+from geofence_mujoco.resources import check_workers
 from geofence_mujoco.results import RunResult, RunSummary
 from geofence_mujoco.runlog import (
     CSV_COLUMNS,
@@ -43,6 +45,15 @@ from geofence_mujoco.simulation import (
     start_pose,
 )
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
+
+LOG_FILE = "log.csv"
+SUMMARY_FILE = "summary.json"
+SCENARIO_FILE = "scenario.yaml"
+PLOT_FILES = ("trajectory.png", "transformed.png", "errors.png", "commands.png")
+"""The figures :func:`geofence_mujoco.plots.plot_run` writes."""
+RUN_PRODUCTS = (LOG_FILE, SUMMARY_FILE, SCENARIO_FILE, *PLOT_FILES)
+"""Every file a run folder holds besides its video and marker."""
+DEFAULT_VIDEO = "video.mp4"
 
 
 def make_plant(scenario: Scenario) -> Plant:
@@ -143,10 +154,10 @@ def finish_simulation(
 
 
 def write_run_folder(sim: Simulation, staging: Path, *, write_plots: bool = True) -> None:
-    """``log.csv``, ``summary.json``, ``scenario.yaml`` and the plots of a simulation."""
-    write_csv(staging / "log.csv", sim.cols)
-    write_json(staging / "summary.json", sim.summary)
-    (staging / "scenario.yaml").write_text(yamlio.dump(sim.scenario.to_dict()), encoding="utf-8")
+    """The :data:`RUN_PRODUCTS` of a simulation (the plots only if ``write_plots``)."""
+    write_csv(staging / LOG_FILE, sim.cols)
+    write_json(staging / SUMMARY_FILE, sim.summary)
+    (staging / SCENARIO_FILE).write_text(yamlio.dump(sim.scenario.to_dict()), encoding="utf-8")
     if write_plots:
         plot_run(sim.scenario, sim.law, sim.cols, staging)
 
@@ -163,45 +174,65 @@ def run_scenario(
 ) -> RunResult:
     """Simulate ``scenario`` and, if ``out_dir`` is given, write its products there.
 
+    With ``out_dir``, the folder is checked, locked and staged before the simulation starts
+    and stays locked until the finished folder is in place (see :mod:`geofence_mujoco.output`).
+
     Args:
         scenario: validated scenario.
-        out_dir: run folder (written atomically, see :mod:`geofence_mujoco.output`), or
-            None to only return the summary.
+        out_dir: run folder (written atomically), or None to only return the summary.
         video: render the MP4 (only if ``scenario.video.enabled`` too).
         video_path: where the MP4 goes (``--video``; anywhere); default the scenario's
             ``video.path`` inside the run folder, else ``out_dir / "video.mp4"``.
-        workers: render processes (default: every core).
+        workers: render processes (default: every core; at most
+            :func:`geofence_mujoco.resources.max_workers`).
         progress: show progress bars (default: when stderr is a terminal).
         write_plots: write the PNG figures.
 
     Raises:
-        ConfigError: invalid geometry for the controller.
+        ConfigError: invalid geometry for the controller, or ``workers`` out of range.
         OutputError: ``out_dir`` or ``video_path`` may not or cannot be written (checked
-            before the simulation starts).
+            before the simulation starts), or writing failed (a full disk).
         InfeasibleStartError: infeasible start without ``robot.prealign``.
     """
+    workers = check_workers(workers, "workers")
     show = wants_progress(progress)
-    want_video = video and scenario.video.enabled and out_dir is not None
-    if out_dir is not None:
-        out_dir = check_out_dir(out_dir)
-        if video_path is not None:
-            video_path = check_video_path(video_path)
-        rel_video, external_video = video_destination(video_path, scenario.video.path, out_dir, "video.mp4")
-    sim = simulate(scenario, record_frames=want_video, progress=show)
-    if out_dir is not None:
-        with atomic_directory(out_dir) as staging:
-            write_run_folder(sim, staging, write_plots=write_plots)
-            if want_video:
-                from geofence_mujoco.video.pipeline import render_video
-
-                staged = staging / rel_video
-                staged.parent.mkdir(parents=True, exist_ok=True)
-                info = render_video(
-                    scenario, sim.cols, sim.qpos_frames, staged, workers=workers, progress=show
-                )
-                video_info = {**info, "path": str(external_video or out_dir / rel_video)}
-                sim = dataclasses.replace(sim, summary=dataclasses.replace(sim.summary, video=video_info))
-                write_json(staging / "summary.json", sim.summary)
-                if external_video is not None:
-                    place_file(staged, external_video)
+    if out_dir is None:
+        sim = simulate(scenario, progress=show)
+        return RunResult(sim.summary, {name: sim.cols[name] for name in CSV_COLUMNS}, None)
+    want_video = video and scenario.video.enabled
+    out_dir = check_out_dir(out_dir)
+    if video_path is not None:
+        video_path = check_video_path(video_path)
+    rel_video, external_video = video_destination(video_path, scenario.video.path, out_dir, DEFAULT_VIDEO)
+    if want_video:
+        flag, shown = ("video.path", scenario.video.path) if video_path is None else ("--video", video_path)
+        check_beside_products(rel_video, list(RUN_PRODUCTS), flag, shown)
+    with atomic_directory(out_dir) as staging:
+        sim = simulate(scenario, record_frames=want_video, progress=show)
+        write_run_folder(sim, staging, write_plots=write_plots)
+        if want_video:
+            sim = _render_into(sim, staging, rel_video, external_video, out_dir, workers, show)
     return RunResult(sim.summary, {name: sim.cols[name] for name in CSV_COLUMNS}, out_dir)
+
+
+def _render_into(
+    sim: Simulation,
+    staging: Path,
+    rel_video: Path,
+    external_video: Path | None,
+    out_dir: Path,
+    workers: int | None,
+    show: bool,
+) -> Simulation:
+    """Render the video into the staging folder (and move it to ``external_video`` if given)."""
+    from geofence_mujoco.video.pipeline import render_video
+
+    staged = staging / rel_video
+    staged.parent.mkdir(parents=True, exist_ok=True)
+    info = render_video(sim.scenario, sim.cols, sim.qpos_frames, staged, workers=workers, progress=show)
+    video_info = {**info, "path": str(external_video or out_dir / rel_video)}
+    sim = dataclasses.replace(sim, summary=dataclasses.replace(sim.summary, video=video_info))
+    write_json(staging / SUMMARY_FILE, sim.summary)
+    if external_video is not None:
+        place_file(staged, external_video)
+    return sim
