@@ -26,6 +26,7 @@ from geofence_mujoco.output import (
     inside,
     is_run_folder,
     video_destination,
+    write_marker,
 )
 from geofence_mujoco.resources import MAX_RUN_MEMORY_BYTES, estimate_run
 from geofence_mujoco.scenario import parse_scenario
@@ -113,17 +114,25 @@ def test_leftovers_of_killed_runs_are_cleaned_and_nothing_else(scenario_file, tm
     dead = 2**22 + 12345  # above the default pid_max, so no process has it
     staging = tmp_path / f".run.geofence-mujoco-staging-{dead}-abc123"
     old = tmp_path / f".prev.geofence-mujoco-old-{dead}-xyz789"
+    legacy_old = tmp_path / f".prev1.geofence-mujoco-old-{dead}-xyz789"
+    legacy_staging = tmp_path / f".run.geofence-mujoco-staging-{dead}-legacy"
     alive = tmp_path / f".run.geofence-mujoco-staging-{os.getppid()}-live00"
     lookalike = tmp_path / f".run.geofence-mujoco-staging-{dead}-user00"
-    for folder in (staging, old, alive, lookalike):
-        folder.mkdir()
+    copied = tmp_path / f".run.geofence-mujoco-staging-{dead}-copy00"
+    for folder in (staging, old / "previous", legacy_old, legacy_staging, alive, lookalike, copied):
+        folder.mkdir(parents=True)
         (folder / "summary.json").write_text("{}")
-    for folder in (staging, old, alive):
+    for folder in (staging, alive):
+        write_marker(folder, kind="staging", self=folder.name)
+    write_marker(copied, kind="staging", self=staging.name)  # a marker copied from elsewhere
+    write_marker(old, kind="old", self=old.name, name="prev")
+    for folder in (legacy_old, legacy_staging):
         (folder / MARKER_NAME).write_text(json.dumps({"tool": "geofence-mujoco", "format": 1}))
     assert run_cli(["run", scenario_file, "--out", tmp_path / "run", *FAST], capsys)[0] == 0
     assert not staging.exists()
     assert not old.exists() and (tmp_path / "prev" / "summary.json").is_file()  # restored, not lost
-    assert alive.exists() and lookalike.exists()
+    assert not legacy_old.exists() and (tmp_path / "prev1" / "summary.json").is_file()
+    assert alive.exists() and lookalike.exists() and copied.exists() and legacy_staging.exists()
 
 
 def test_a_killed_commit_is_recovered_by_the_next_run(tmp_path):
