@@ -173,12 +173,11 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _view(args, scenario)
     check_workers(args.workers, "--workers")
     _announce(scenario, video=not args.no_video)
-    out_dir = check_out_dir(args.out if args.out is not None else default_out(scenario.name))
     from geofence_mujoco.runner import run_scenario
 
     outcome = run_scenario(
         scenario,
-        out_dir,
+        args.out if args.out is not None else default_out(scenario.name),
         video=not args.no_video,
         video_path=args.video,
         workers=args.workers,

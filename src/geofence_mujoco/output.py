@@ -341,8 +341,8 @@ def check_beside_products(rel: Path, products: list[str], flag: str, shown: obje
             raise OutputError(
                 flag,
                 str(shown),
-                f"would pass through the run folder's own file {part}; the run folder holds "
-                f"{', '.join(sorted(products))}: choose another name",
+                f"would pass through {part}, a file this tool writes into the output folder; "
+                "choose another name",
             )
 
 
@@ -524,7 +524,6 @@ def atomic_directory(target: Path, flag: str = "--out") -> Iterator[Path]:
     committed = False
     try:
         with folder_lock(lock_path(target), flag, target):
-            check_out_dir(target, flag)
             with _staged(target, flag) as staging:
                 yield staging
             committed = True

@@ -164,7 +164,7 @@ def write_run_folder(sim: Simulation, staging: Path, *, write_plots: bool = True
 
 def run_scenario(
     scenario: Scenario,
-    out_dir: Path | None,
+    out_dir: Path | str | None,
     *,
     video: bool = False,
     video_path: Path | None = None,
