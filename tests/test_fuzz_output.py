@@ -17,22 +17,23 @@ from pathlib import Path
 import pytest
 
 from conftest import scenario_dict
-from geofence_mujoco.cli import default_out, main
+from geofence_mujoco.cli import main
 from geofence_mujoco.compare import compare_products
-from geofence_mujoco.containment_map import DEFAULT_ROOT as MAP_ROOT
 from geofence_mujoco.errors import ConfigError, OutputError
+from geofence_mujoco.output import MAPS_ROOT as MAP_ROOT
 from geofence_mujoco.output import (
     MARKER_NAME,
     atomic_directory,
     clean_leftovers,
+    default_out,
     lock_path,
     manifest,
     replace_refusal,
     short_tag,
 )
+from geofence_mujoco.output import SWEEPS_ROOT as SWEEP_ROOT
 from geofence_mujoco.runner import RUN_PRODUCTS, run_scenario
 from geofence_mujoco.scenario import parse_scenario
-from geofence_mujoco.sweep.command import DEFAULT_ROOT as SWEEP_ROOT
 from test_fuzz import assert_contract, snapshot
 
 FAST = ["--no-video", "--no-progress", "--set", "duration=0.5"]

@@ -354,3 +354,12 @@ def test_a_second_interrupt_exits_at_once():
     assert time.monotonic() - start < 4.0
     assert "Traceback" not in done.stderr and "not reached" not in done.stdout
     assert done.stderr.strip() == "interrupted again: exiting now"
+
+
+def test_a_base_that_is_a_folder_is_named_as_a_folder(tmp_path, capsys):
+    (tmp_path / "folder").mkdir()
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("name: s\nbase: folder\nsamples: 2\n", encoding="utf-8")
+    assert command.main([str(sweep), "--check"]) == 2
+    err = capsys.readouterr().err
+    assert "base = 'folder'" in err and "is not a regular file" in err and "not found" not in err

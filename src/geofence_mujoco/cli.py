@@ -24,7 +24,7 @@ from geofence_mujoco.errors import (
     report_failure,
     sigterm_interrupts,
 )
-from geofence_mujoco.output import check_out_dir
+from geofence_mujoco.output import check_out_dir, default_out
 from geofence_mujoco.resources import ANNOUNCE_TIME_S, check_run_budget, check_workers
 from geofence_mujoco.runlog import dumps_json
 from geofence_mujoco.scenario import load_scenario
@@ -33,32 +33,6 @@ if TYPE_CHECKING:
     from geofence_mujoco.results import RunSummary
 
 COMMANDS = ("check", "run", "compare", "sweep", "view", "map")
-RUNS_ROOT = Path("runs")
-"""Where ``run`` and ``compare`` write by default (``runs/<name>/``, ``runs/<name>-compare/``)."""
-RESERVED_SUFFIX = "-run"
-"""Appended to a default run folder whose name is that of the default sweep or map root."""
-
-
-def default_out(name: str, suffix: str = "") -> Path:
-    """The default folder of ``run`` (``suffix`` empty) or ``compare`` (``-compare``) for scenario ``name``.
-
-    ``runs/<name><suffix>``, except where that is the default sweep root (``runs/sweeps``) or
-    map root (``runs/maps``), compared the way a case-insensitive file system would; then
-    :data:`RESERVED_SUFFIX` is appended, so that the default roots never nest into each other.
-    """
-    from geofence_mujoco.containment_map import DEFAULT_ROOT as MAP_ROOT
-    from geofence_mujoco.sweep.command import DEFAULT_ROOT as SWEEP_ROOT
-
-    folder = f"{name}{suffix}"
-    reserved = {_fold(root.name) for root in (SWEEP_ROOT, MAP_ROOT) if root.parent == RUNS_ROOT}
-    if _fold(folder) in reserved:
-        folder += RESERVED_SUFFIX
-    return RUNS_ROOT / folder
-
-
-def _fold(name: str) -> str:
-    """``name`` as a case-insensitive file system compares it (trailing dots and spaces dropped)."""
-    return name.rstrip(" .").casefold()
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -50,7 +50,7 @@ from geofence_mujoco.errors import (
     report_failure,
 )
 from geofence_mujoco.feasibility import heading_window, near_pole_reason
-from geofence_mujoco.output import atomic_directory, check_out_dir, unwritable
+from geofence_mujoco.output import MAPS_ROOT, atomic_directory, check_out_dir, unwritable
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.resources import check_map_budget
 from geofence_mujoco.runlog import dumps_json
@@ -58,7 +58,6 @@ from geofence_mujoco.scenario import MAX_SEED, Scenario, load_scenario
 from geofence_mujoco.sweep.executors import CONNECT_TIMEOUT_S, DASK_HINT
 from geofence_mujoco.sweep.interrupts import interruptible
 
-DEFAULT_ROOT = Path("runs") / "maps"
 DEFAULT_RESOLUTION = 41
 DEFAULT_HEADINGS = 16
 DEFAULT_SEEDS = 1
@@ -385,7 +384,7 @@ def main(argv: list[str]) -> int:
             plan = plan_map(
                 scenario, args.resolution, args.headings, args.seeds, remote=args.scheduler is not None
             )
-            out_dir = check_out_dir(args.out if args.out is not None else DEFAULT_ROOT / scenario.name)
+            out_dir = check_out_dir(args.out if args.out is not None else MAPS_ROOT / scenario.name)
             if note:
                 print(f"note: {note}", file=sys.stderr)
             if args.scheduler is not None:

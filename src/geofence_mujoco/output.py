@@ -68,6 +68,34 @@ _LEFTOVER = re.compile(rf"^\.(?P<name>.+)\.{TOOL}-(?P<kind>staging|old)-(?P<pid>
 _HASH_CHUNK_BYTES = 1 << 20
 
 
+RUNS_ROOT = Path("runs")
+"""Where ``run`` and ``compare`` write by default (``runs/<name>/``, ``runs/<name>-compare/``)."""
+SWEEPS_ROOT = RUNS_ROOT / "sweeps"
+"""Where ``sweep`` writes by default (``runs/sweeps/<name>/``)."""
+MAPS_ROOT = RUNS_ROOT / "maps"
+"""Where ``map`` writes by default (``runs/maps/<name>/``)."""
+RESERVED_SUFFIX = "-run"
+"""Appended to a default run folder whose name is that of the default sweep or map root."""
+
+
+def default_out(name: str, suffix: str = "") -> Path:
+    """The default folder of ``run`` (``suffix`` empty) or ``compare`` (``-compare``) for scenario ``name``.
+
+    ``runs/<name><suffix>``, except where that is the default sweep root (:data:`SWEEPS_ROOT`)
+    or map root (:data:`MAPS_ROOT`), compared the way a case-insensitive file system would;
+    then :data:`RESERVED_SUFFIX` is appended, so that the default roots never nest into each other.
+    """
+    folder = f"{name}{suffix}"
+    if _fold(folder) in {_fold(SWEEPS_ROOT.name), _fold(MAPS_ROOT.name)}:
+        folder += RESERVED_SUFFIX
+    return RUNS_ROOT / folder
+
+
+def _fold(name: str) -> str:
+    """``name`` as a case-insensitive file system compares it (trailing dots and spaces dropped)."""
+    return name.rstrip(" .").casefold()
+
+
 def unwritable(flag: str, shown: object, err: OSError) -> OutputError:
     """The error for an output that failed to be written (exit 2, like any invalid input)."""
     return OutputError(flag, str(shown), f"cannot be written ({err.strerror or err})")

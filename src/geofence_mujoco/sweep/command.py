@@ -22,6 +22,7 @@ from geofence_mujoco.errors import (
     one_line,
     report_failure,
 )
+from geofence_mujoco.output import SWEEPS_ROOT
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.resources import PLAN_ANNOUNCE_S, check_plan_budget, check_workers, describe_need
 from geofence_mujoco.sweep.driver import SweepInterruptedError, report_saved, run_sweep
@@ -38,8 +39,6 @@ from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
 from geofence_mujoco.sweep.stats import CONFIDENCE
 from geofence_mujoco.sweep.store import ResultStore
-
-DEFAULT_ROOT = Path("runs") / "sweeps"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -102,7 +101,7 @@ def main(argv: list[str]) -> int:
             spec = load_sweep(args.sweep, args.overrides)
             _announce_plan(spec.n_runs, spec.samples)
             plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
-            out_dir = args.out if args.out is not None else DEFAULT_ROOT / spec.name
+            out_dir = args.out if args.out is not None else SWEEPS_ROOT / spec.name
             saved = ResultStore(out_dir).check(plan.digest, args.restart)
             if args.check:
                 print(

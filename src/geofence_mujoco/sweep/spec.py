@@ -205,7 +205,7 @@ def _base(value: Any, source: Path) -> tuple[Path, dict[str, Any]]:
     if not isinstance(value, str) or not value:
         raise ConfigError("base", value, "is required: the base scenario file, relative to the sweep file")
     path = source.parent / value
-    if not path.is_file():
+    if not path.exists():
         raise ConfigError("base", value, f"file not found (looked for {path.resolve()})")
     try:
         return path, read_yaml(path)
