@@ -65,8 +65,9 @@ def test_falling_robot_ends_the_run_with_exit_3(tmp_path, capsys):
     ]  # fmt: skip
     sets = [arg for item in overrides for arg in ("--set", item)]
     code = main(["run", str(KHEPERA), *sets, "--no-video", "--no-progress", "--out", str(tmp_path / "r")])
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert code == 3
+    assert "STOPPED by a simulation error" in out and "stayed inside the fence;" not in out
     last = err.splitlines()[-1]
     assert last.startswith("simulation error: ") and ("tipped over" in last or "left the floor" in last)
     assert "Traceback" not in err

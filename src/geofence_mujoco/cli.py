@@ -164,6 +164,8 @@ def _dispatch(args: argparse.Namespace) -> int:
 def _print_verdict(s: RunSummary, tail: str) -> None:
     """The one-line result of a run (and its simulation error on stderr)."""
     verdict = "stayed inside the fence" if s.contained else "LEFT THE FENCE"
+    if s.status != "ok":
+        verdict = f"STOPPED by a simulation error (until then it {verdict.lower()})"
     print(
         f"{s.scenario}: {verdict}; min fence margin {s.min_fence_margin_m:.4f} m, "
         f"final orbit error {s.final_orbit_error_m:.4f} m, max |E|/delta_T "
