@@ -12,7 +12,7 @@ The public API (README "Python API")::
 
 import os
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose otherwise
 
