@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 
 from geofence_mujoco.bounds import thm6_bounds
 from geofence_mujoco.control import MobiusLaw
-from geofence_mujoco.feasibility import heading_window, initial_error, is_feasible
+from geofence_mujoco.errors import InfeasibleStartError
+from geofence_mujoco.feasibility import heading_window, initial_error, is_feasible, near_pole_reason
 from geofence_mujoco.geometry import Circle, GeofenceGeometry
 
 PAPER = (Circle((0.0, 0.0), 1.0), Circle((0.5, 0.0), math.sqrt(2.5)))
@@ -39,6 +40,10 @@ def test_paper_start_window_is_about_17_degrees_and_contains_minus_60():
 def test_window_matches_brute_force(x, y, root, direction):
     law = law_for(root, direction)
     if law.geometry.fence.margin(complex(x, y)) <= 0:
+        return
+    if near_pole_reason(law, x, y) is not None:
+        with pytest.raises(InfeasibleStartError, match="pole"):
+            heading_window(law, x, y)
         return
     window = heading_window(law, x, y)
     headings = np.linspace(-np.pi, np.pi, 3601)[:-1]
