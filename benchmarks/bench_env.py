@@ -26,7 +26,7 @@ import numpy as np
 
 from geofence_mujoco.envs import GeofenceEnv, GeofenceShield
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.runner import make_plant
+from geofence_mujoco.runs.runner import make_plant
 
 REPO = Path(__file__).resolve().parents[1]
 TARGET_RATIO = 1.5

@@ -27,12 +27,12 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 from dm_control import mjcf
 
-from geofence_mujoco.paths import SCENE_FILE, models_dir
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.wheels import wheel_speeds
 from geofence_mujoco.physics.arena import RING_HEIGHT_M, add_box_ring, build_arena, ring_boxes, ring_width_m
 from geofence_mujoco.physics.backend import PhysicsPlant, arena_spec
+from geofence_mujoco.physics.paths import SCENE_FILE, models_dir
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.wheels import wheel_speeds
 
 REPO = Path(__file__).resolve().parents[1]
 TARGET_RATIO = 0.95

@@ -21,13 +21,13 @@ from pathlib import Path
 
 import mujoco
 
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.wheels import WheelCommand
+from geofence_mujoco.loop.simulation import check_start, make_law, robust_setup, run_loop
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.runlog import write_csv
-from geofence_mujoco.runner import finish_simulation
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.simulation import check_start, make_law, robust_setup, run_loop
-from geofence_mujoco.wheels import WheelCommand
+from geofence_mujoco.runs.runlog import write_csv
+from geofence_mujoco.runs.runner import finish_simulation
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -33,7 +33,7 @@ from pathlib import Path
 import yaml
 
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.runner import run_scenario
+from geofence_mujoco.runs.runner import run_scenario
 from geofence_mujoco.sweep.driver import run_sweep
 from geofence_mujoco.sweep.executors import LocalExecutor
 from geofence_mujoco.sweep.plan import plan_sweep
@@ -79,8 +79,8 @@ def time_bare(runs) -> list[float]:
     """Seconds of bare ``mj_step`` for each run: its model, its duration, steady-orbit wheels."""
     import mujoco
 
+    from geofence_mujoco.core.wheels import WheelCommand
     from geofence_mujoco.physics.backend import PhysicsPlant
-    from geofence_mujoco.wheels import WheelCommand
 
     seconds = []
     for run in runs:

@@ -45,10 +45,10 @@ TARGET_PARALLEL = 0.65
 
 def simulate(args: argparse.Namespace):
     """Run the physics scenario once; return (scenario, log columns, recorded qpos)."""
-    from geofence_mujoco.runlog import derive_columns
-    from geofence_mujoco.runner import make_plant
-    from geofence_mujoco.scenario import apply_overrides, parse_scenario, read_yaml
-    from geofence_mujoco.simulation import check_start, make_law, run_loop
+    from geofence_mujoco.config.loading import apply_overrides, parse_scenario, read_yaml
+    from geofence_mujoco.loop.simulation import check_start, make_law, run_loop
+    from geofence_mujoco.runs.runlog import derive_columns
+    from geofence_mujoco.runs.runner import make_plant
     from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
     overrides = [

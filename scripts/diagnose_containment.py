@@ -33,13 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
-from geofence_mujoco.kinematic import UnicyclePlant, arc
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.wheels import body_twist
+from geofence_mujoco.loop.kinematic import UnicyclePlant, arc
+from geofence_mujoco.loop.simulation import ROBUST_PARTS, check_start, make_law, run_loop, start_pose
 from geofence_mujoco.physics.arena import ARENA_NAMES
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.simulation import ROBUST_PARTS, check_start, make_law, run_loop, start_pose
-from geofence_mujoco.wheels import body_twist
 
 REPO = Path(__file__).resolve().parents[1]
 KAPPAS = (0.005, 0.02, 0.05, 0.1, 0.2, 0.5)

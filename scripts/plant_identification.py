@@ -13,7 +13,7 @@ also by 0.1054 m / its wheel separation, so each wheel sees the same share of it
 * a straight launch from rest to 90 % of the wheel-speed limit: ``accel_mps2``, the mean
   acceleration of the pose site between 20 % and 80 % of the target speed;
 
-The numbers behind ``geofence_mujoco.plants`` and ``scripts/diagnose_containment.py``. The
+The numbers behind ``geofence_mujoco.robots.plant_facts`` and ``scripts/diagnose_containment.py``. The
 report's top level is the Khepera IV's (what the README quotes); ``presets`` holds every
 preset's, Khepera included:
 
@@ -31,11 +31,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.wheels import WheelCommand, wheel_speeds
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.provenance import versions
-from geofence_mujoco.robots import PRESET_NAMES, PRESETS
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.wheels import WheelCommand, wheel_speeds
+from geofence_mujoco.robots.presets import PRESET_NAMES, PRESETS
 
 REPO = Path(__file__).resolve().parents[1]
 PERIOD_S = 0.01

@@ -9,7 +9,7 @@ Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in REA
 * ``containment``, ``paired``: the sweep reports and results under ``sweeps/results/containment*/``;
 * ``yaml-reference``, ``summary-keys``, ``check-keys``, ``log-columns``, ``equations``: the
   scenario dataclasses, the result dataclasses, the log columns and the paper's label table;
-* ``presets``: the robot presets (``robots.PRESETS``) with their measured plant figures
+* ``presets``: the robot presets (``robots.presets.PRESETS``) with their measured plant figures
   (``reports/plant_identification.json``, key ``presets``);
 * ``lean-step``: ``benchmarks/results/lean_step.json`` (``benchmarks/bench_lean_step.py``);
 * ``api-example``: ``examples/api_example.py`` and what it prints (run now);
@@ -36,7 +36,7 @@ import tempfile
 import typing
 from pathlib import Path
 
-from geofence_mujoco.cli import main as cli_main
+from geofence_mujoco.cli.main import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
@@ -224,7 +224,8 @@ def _default(f: dataclasses.Field) -> str:
 
 
 def yaml_reference() -> str:
-    from geofence_mujoco.scenario import Scenario, Section
+    from geofence_mujoco.config.fields import Section
+    from geofence_mujoco.config.schema import Scenario
 
     rows: list[tuple[str, ...]] = []
 
@@ -244,25 +245,25 @@ def yaml_reference() -> str:
 
 
 def summary_keys() -> str:
-    from geofence_mujoco.results import RunSummary
+    from geofence_mujoco.runs.results import RunSummary
 
     return _table(("key", "what"), [(f"`{k}`", doc) for k, doc in RunSummary.key_docs()])
 
 
 def check_keys() -> str:
-    from geofence_mujoco.results import CheckResult
+    from geofence_mujoco.runs.results import CheckResult
 
     return _table(("key", "what"), [(f"`{k}`", doc) for k, doc in CheckResult.key_docs()])
 
 
 def log_columns() -> str:
-    from geofence_mujoco.runlog import COLUMN_DOCS, CSV_COLUMNS
+    from geofence_mujoco.runs.runlog import COLUMN_DOCS, CSV_COLUMNS
 
     return _table(("column", "what"), [(f"`{c}`", COLUMN_DOCS[c]) for c in CSV_COLUMNS])
 
 
 def equations() -> str:
-    from geofence_mujoco.paper import PAPER_LABELS
+    from geofence_mujoco.core.paper import PAPER_LABELS
 
     return _table(
         ("label (cited as)", "printed", "what"),
@@ -271,7 +272,7 @@ def equations() -> str:
 
 
 def presets() -> str:
-    from geofence_mujoco.robots import PRESETS
+    from geofence_mujoco.robots.presets import PRESETS
 
     measured = json.loads((REPO / "reports" / "plant_identification.json").read_text()).get("presets", {})
     rows = []
@@ -417,7 +418,7 @@ def scenario_example() -> str:
 
 
 def scenarios() -> str:
-    from geofence_mujoco.scenario import load_scenario
+    from geofence_mujoco.config.loading import load_scenario
 
     rows = []
     for path in sorted((REPO / "scenarios").glob("*.yaml")):

@@ -13,9 +13,9 @@ import pytest
 
 import geofence_mujoco as gm
 from conftest import REPO, scenario_dict
-from geofence_mujoco.robots import PRESETS
-from geofence_mujoco.runlog import CSV_COLUMNS
-from geofence_mujoco.scenario import parse_scenario
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.robots.presets import PRESETS
+from geofence_mujoco.runs.runlog import CSV_COLUMNS
 
 EXPERIMENT = REPO / "scenarios" / "khepera_experiment.yaml"
 
@@ -50,7 +50,7 @@ def test_to_pandas_gives_the_log():
 
 
 def test_check_matches_check_json(capsys):
-    from geofence_mujoco.cli import main
+    from geofence_mujoco.cli.main import main
 
     result = gm.check(gm.load_scenario(EXPERIMENT))
     assert main(["check", str(EXPERIMENT), "--json"]) == 0
@@ -114,7 +114,7 @@ def test_a_preset_sets_the_dimensions_and_explicit_keys_override_it():
 
 
 def test_maths_errors_name_their_quantity_and_the_scenario_layer_names_the_field():
-    from geofence_mujoco.control import MobiusLaw
+    from geofence_mujoco.core.control import MobiusLaw
 
     scenario = gm.load_scenario(EXPERIMENT)
     with pytest.raises(gm.ModelError) as caught:

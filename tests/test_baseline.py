@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.baseline import BaselineLaw
+from geofence_mujoco.config.loading import load_scenario, parse_scenario
+from geofence_mujoco.core.baseline import BaselineLaw
+from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.errors import ConfigError, ModelError
-from geofence_mujoco.geometry import Circle
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.scenario import load_scenario, parse_scenario
+from geofence_mujoco.runs.runner import run_scenario
 
 
 def test_on_the_orbit_it_turns_at_v_over_r_in_both_directions():
@@ -71,7 +71,7 @@ def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, caps
 
     import av
 
-    from geofence_mujoco.cli import main
+    from geofence_mujoco.cli.main import main
 
     out = tmp_path / "cmp"
     args = [

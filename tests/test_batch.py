@@ -7,9 +7,9 @@ import math
 import pytest
 
 from conftest import scenario_dict
-from geofence_mujoco import batch
-from geofence_mujoco.scenario import parse_scenario
-from geofence_mujoco.sweep import command
+from geofence_mujoco.cli import sweep as command
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.sweep import batch
 from geofence_mujoco.sweep.driver import SweepInterruptedError, run_sweep
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask, run_chunk_tasks, run_task
 from geofence_mujoco.sweep.executors import BatchExecutor, LocalExecutor, chunk_tasks, resolve_executor

@@ -10,8 +10,8 @@ import sys
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli import main
-from geofence_mujoco.runlog import CSV_COLUMNS
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.runs.runlog import CSV_COLUMNS
 
 CHECK_KEYS = {
     "alpha_s", "alpha_l", "alpha", "root", "delta_T", "E0", "feasible", "heading_window_deg",
@@ -207,7 +207,7 @@ def test_failed_run_keeps_the_previous_folder(write_scenario, tmp_path, capsys, 
     def broken(*_args, **_kwargs):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr("geofence_mujoco.runner.plot_run", broken)
+    monkeypatch.setattr("geofence_mujoco.runs.runner.plot_run", broken)
     code, _, err = run_cli(["run", path, "--out", out, "--no-video", "--set", "duration=2.0"], capsys)
     assert code == 3 and "unexpected RuntimeError: disk full" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from geofence_mujoco.control import MobiusLaw
+from geofence_mujoco.config.schema import MODEL_FIELDS, config_error
+from geofence_mujoco.core.control import MobiusLaw
+from geofence_mujoco.core.geometry import Circle, GeofenceGeometry
 from geofence_mujoco.errors import ConfigError, GeometryError, ModelError
-from geofence_mujoco.geometry import Circle, GeofenceGeometry
-from geofence_mujoco.scenario import MODEL_FIELDS, config_error
 
 ORBIT = Circle((0.0, 0.0), 1.0)
 FENCE = Circle((0.5, 0.0), math.sqrt(2.5))

@@ -3,9 +3,10 @@
 import dataclasses
 import typing
 
-from geofence_mujoco.results import CheckResult, RunSummary
-from geofence_mujoco.runlog import COLUMN_DOCS, CSV_COLUMNS
-from geofence_mujoco.scenario import Scenario, Section
+from geofence_mujoco.config.fields import Section
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.runs.results import CheckResult, RunSummary
+from geofence_mujoco.runs.runlog import COLUMN_DOCS, CSV_COLUMNS
 
 
 def test_every_log_column_is_described_once():

@@ -14,6 +14,8 @@ from gymnasium.utils.env_checker import check_env
 
 import geofence_mujoco
 from conftest import REPO, SCENARIOS
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.feasibility import initial_error
 from geofence_mujoco.envs import (
     ENV_ID,
     GeofenceEnv,
@@ -28,10 +30,8 @@ from geofence_mujoco.envs.evaluate import run_episode
 from geofence_mujoco.envs.geofence_env import default_scenario_path, resolve_scenario
 from geofence_mujoco.envs.shield import predict_turn
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.feasibility import initial_error
-from geofence_mujoco.kinematic import arc
-from geofence_mujoco.runner import simulate
-from geofence_mujoco.scenario import load_scenario
+from geofence_mujoco.loop.kinematic import arc
+from geofence_mujoco.runs.runner import simulate
 
 ADVERSARIES = (RandomPolicy, StraightPolicy, TowardFencePolicy, SpinPolicy)
 

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from geofence_mujoco.bounds import thm6_bounds
-from geofence_mujoco.control import MobiusLaw
+from geofence_mujoco.core.bounds import thm6_bounds
+from geofence_mujoco.core.control import MobiusLaw
+from geofence_mujoco.core.feasibility import heading_window, initial_error, is_feasible, near_pole_reason
+from geofence_mujoco.core.geometry import Circle, GeofenceGeometry
 from geofence_mujoco.errors import InfeasibleStartError
-from geofence_mujoco.feasibility import heading_window, initial_error, is_feasible, near_pole_reason
-from geofence_mujoco.geometry import Circle, GeofenceGeometry
 
 PAPER = (Circle((0.0, 0.0), 1.0), Circle((0.5, 0.0), math.sqrt(2.5)))
 

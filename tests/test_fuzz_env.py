@@ -25,10 +25,10 @@ from gymnasium.wrappers import TimeLimit
 
 import geofence_mujoco as gm
 from conftest import REPO, SCENARIOS
+from geofence_mujoco.config.loading import read_yaml
 from geofence_mujoco.envs import ENV_ID, GeofenceEnv, GeofenceShield
 from geofence_mujoco.envs.geofence_env import default_scenario_path
 from geofence_mujoco.errors import ConfigError, GeofenceError, OutputError
-from geofence_mujoco.scenario import read_yaml
 
 EXPERIMENT = SCENARIOS / "khepera_experiment.yaml"
 STEPS_5 = ("duration=0.05", "backend=kinematic")

@@ -17,11 +17,12 @@ from pathlib import Path
 import pytest
 
 from conftest import scenario_dict
-from geofence_mujoco.cli import main
-from geofence_mujoco.compare import compare_products
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.errors import ConfigError, OutputError
-from geofence_mujoco.output import MAPS_ROOT as MAP_ROOT
-from geofence_mujoco.output import (
+from geofence_mujoco.runs.compare import compare_products
+from geofence_mujoco.runs.output import MAPS_ROOT as MAP_ROOT
+from geofence_mujoco.runs.output import (
     MARKER_NAME,
     atomic_directory,
     clean_leftovers,
@@ -31,9 +32,8 @@ from geofence_mujoco.output import (
     replace_refusal,
     short_tag,
 )
-from geofence_mujoco.output import SWEEPS_ROOT as SWEEP_ROOT
-from geofence_mujoco.runner import RUN_PRODUCTS, run_scenario
-from geofence_mujoco.scenario import parse_scenario
+from geofence_mujoco.runs.output import SWEEPS_ROOT as SWEEP_ROOT
+from geofence_mujoco.runs.runner import RUN_PRODUCTS, run_scenario
 from test_fuzz import assert_contract, snapshot
 
 FAST = ["--no-video", "--no-progress", "--set", "duration=0.5"]
@@ -67,8 +67,8 @@ def no_simulation(monkeypatch):
     def refuse(*_args, **_kwargs):
         raise AssertionError("the simulation started before the refusal")
 
-    monkeypatch.setattr("geofence_mujoco.runner.simulate", refuse)
-    monkeypatch.setattr("geofence_mujoco.compare.simulate", refuse)
+    monkeypatch.setattr("geofence_mujoco.runs.runner.simulate", refuse)
+    monkeypatch.setattr("geofence_mujoco.runs.compare.simulate", refuse)
 
 
 @pytest.fixture
@@ -232,7 +232,7 @@ def test_a_full_disk_is_exit_2_and_leaves_nothing(scenario_file, tmp_path, monke
     def full(*_args, **_kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr("geofence_mujoco.runner.write_csv", full)
+    monkeypatch.setattr("geofence_mujoco.runs.runner.write_csv", full)
     code, _, err = run_cli(["run", scenario_file, "--out", tmp_path / "new" / "r", *FAST], capsys)
     assert code == 2 and "--out" in err and "No space left" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.yaml"]
@@ -344,7 +344,7 @@ def test_the_lock_is_held_from_before_the_simulation(scenario_file, tmp_path, mo
         seen.append(lock_path(target).exists())
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("geofence_mujoco.runner.simulate", probe)
+    monkeypatch.setattr("geofence_mujoco.runs.runner.simulate", probe)
     with pytest.raises(KeyboardInterrupt):
         run_scenario(parse_scenario(scenario_dict()), target)
     assert seen == [True]
@@ -384,7 +384,7 @@ def test_a_swap_that_fails_restores_the_previous_run(scenario_file, run_folder, 
             raise OSError(errno.EIO, os.strerror(errno.EIO))
         real_replace(src, dst)
 
-    monkeypatch.setattr("geofence_mujoco.output.os.replace", failing)
+    monkeypatch.setattr("geofence_mujoco.runs.output.os.replace", failing)
     code, _, err = run_cli(
         ["run", scenario_file, "--out", run_folder, *FAST, "--set", "duration=1.0"], capsys
     )

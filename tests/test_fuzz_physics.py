@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError, SimulationError
+from geofence_mujoco.loop.simulation import ClosedLoop, check_start, make_law
 from geofence_mujoco.physics.backend import MAX_TILT_DEG, PhysicsPlant
-from geofence_mujoco.report import a_priori
-from geofence_mujoco.runner import make_plant, simulate
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.simulation import ClosedLoop, check_start, make_law
+from geofence_mujoco.runs.check_report import a_priori
+from geofence_mujoco.runs.runner import make_plant, simulate
 
 KHEPERA = SCENARIOS / "khepera_experiment.yaml"
 SHORT = ["duration=0.5", "video.enabled=false"]

@@ -16,11 +16,12 @@ from pathlib import Path
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco import containment_map
-from geofence_mujoco.output import folder_lock, lock_path
-from geofence_mujoco.resources import max_workers
-from geofence_mujoco.scenario import MAX_SEED
-from geofence_mujoco.sweep import command
+from geofence_mujoco.cli import map as map_cli
+from geofence_mujoco.cli import sweep as command
+from geofence_mujoco.config.schema import MAX_SEED
+from geofence_mujoco.runs.output import folder_lock, lock_path
+from geofence_mujoco.runs.resources import max_workers
+from geofence_mujoco.sweep import containment_map
 from geofence_mujoco.sweep import plan as plan_module
 from geofence_mujoco.sweep.driver import run_sweep
 from geofence_mujoco.sweep.executors import LocalExecutor
@@ -207,11 +208,11 @@ MAP_ARGS = ["--resolution", "5", "--headings", "1", "--set", "duration=0.5", "--
 def test_map_seeds_past_the_largest_seed_are_refused(tmp_path, capsys):
     out = tmp_path / "map"
     argv = [str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]
-    assert containment_map.main([*argv, "--set", f"sensors.seed={MAX_SEED}", "--seeds", "2"]) == 2
+    assert map_cli.main([*argv, "--set", f"sensors.seed={MAX_SEED}", "--seeds", "2"]) == 2
     err = capsys.readouterr().err
     assert_contract(2, err)
     assert "--seeds" in err and "sensors.seed" in err and not out.exists()
-    assert containment_map.main([*argv, "--set", f"sensors.seed={MAX_SEED - 1}", "--seeds", "2"]) == 0
+    assert map_cli.main([*argv, "--set", f"sensors.seed={MAX_SEED - 1}", "--seeds", "2"]) == 0
     seeds = json.loads((out / "map.json").read_text())["seeds"]
     assert seeds == [MAX_SEED - 1, MAX_SEED]
 
@@ -222,12 +223,12 @@ def test_map_past_its_budget_is_refused_before_planning(tmp_path, monkeypatch, c
 
     monkeypatch.setattr(containment_map, "near_pole_reason", planned)
     argv = [str(SCENARIOS / "khepera_experiment.yaml"), "--resolution", "2001", "--headings", "3600"]
-    assert containment_map.main([*argv, "--seeds", "10000", "--out", str(tmp_path / "m")]) == 2
+    assert map_cli.main([*argv, "--seeds", "10000", "--out", str(tmp_path / "m")]) == 2
     err = capsys.readouterr().err
     assert_contract(2, err)
     assert "--resolution = 2001" in err and "GB" in err
     argv = [str(SCENARIOS / "khepera_experiment.yaml"), "--resolution", "201", "--headings", "360"]
-    assert containment_map.main([*argv, "--out", str(tmp_path / "m")]) == 2
+    assert map_cli.main([*argv, "--out", str(tmp_path / "m")]) == 2
     err = capsys.readouterr().err
     assert_contract(2, err)
     assert "h in this process" in err and "--scheduler" in err
@@ -240,9 +241,7 @@ def test_map_on_a_full_disk_is_exit_2_and_leaves_nothing(tmp_path, monkeypatch, 
 
     monkeypatch.setattr(containment_map.np, "savez_compressed", full)
     out = tmp_path / "map"
-    assert (
-        containment_map.main([str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]) == 2
-    )
+    assert map_cli.main([str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err
     assert_contract(2, err.strip().splitlines()[-1])  # after the map's own start-up lines
@@ -252,9 +251,7 @@ def test_map_on_a_full_disk_is_exit_2_and_leaves_nothing(tmp_path, monkeypatch, 
 
 def test_map_says_1_seed_not_1_seeds(tmp_path, capsys):
     out = tmp_path / "map"
-    assert (
-        containment_map.main([str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]) == 0
-    )
+    assert map_cli.main([str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]) == 0
     err = capsys.readouterr().err
     assert "x 1 heading x 1 seed =" in err and "seeds" not in err
 
@@ -266,7 +263,7 @@ INTERRUPTIBLE_SWEEP = textwrap.dedent(
     import sys
     import geofence_mujoco.sweep.store as store
     store.FLUSH_SECONDS = 0.0  # save every finished row at once, so the test sees it
-    from geofence_mujoco.sweep import command
+    from geofence_mujoco.cli import sweep as command
     sys.exit(command.main(sys.argv[1:]))
     """
 )

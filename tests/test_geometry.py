@@ -10,8 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from geofence_mujoco.errors import GeometryError, ModelError
-from geofence_mujoco.geometry import (
+from geofence_mujoco.core.geometry import (
     Circle,
     Enclosure,
     GeofenceGeometry,
@@ -20,6 +19,7 @@ from geofence_mujoco.geometry import (
     classify,
     mobius_roots,
 )
+from geofence_mujoco.errors import GeometryError, ModelError
 
 UNIT = Circle((0.0, 0.0), 1.0)
 

@@ -15,11 +15,13 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco import yamlio
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli import sweep as command
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config import yamlio
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.core.geometry import Circle, GeofenceGeometry
 from geofence_mujoco.errors import ConfigError, GeometryError, shorten
-from geofence_mujoco.geometry import Circle, GeofenceGeometry
-from geofence_mujoco.output import (
+from geofence_mujoco.runs.output import (
     MARKER_NAME,
     atomic_directory,
     clean_leftovers,
@@ -28,9 +30,7 @@ from geofence_mujoco.output import (
     video_destination,
     write_marker,
 )
-from geofence_mujoco.resources import MAX_RUN_MEMORY_BYTES, estimate_run
-from geofence_mujoco.scenario import parse_scenario
-from geofence_mujoco.sweep import command
+from geofence_mujoco.runs.resources import MAX_RUN_MEMORY_BYTES, estimate_run
 from geofence_mujoco.sweep.store import ResultStore
 from test_fuzz import assert_contract, snapshot
 from test_sweep import SMALL_SWEEP, write_sweep
@@ -204,7 +204,7 @@ def test_debug_shows_the_traceback_of_an_unexpected_error(scenario_file, monkeyp
     def broken(*_args, **_kwargs):
         raise ZeroDivisionError("boom")
 
-    monkeypatch.setattr("geofence_mujoco.report.a_priori", broken)
+    monkeypatch.setattr("geofence_mujoco.runs.check_report.a_priori", broken)
     code = main(["check", str(scenario_file)])
     err = capsys.readouterr().err
     assert code == 3 and "unexpected ZeroDivisionError: boom" in err and "--debug" in err

@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from conftest import scenario_dict
-from geofence_mujoco.feasibility import heading_window
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.scenario import parse_scenario
-from geofence_mujoco.simulation import make_law
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.loop.simulation import make_law
+from geofence_mujoco.runs.runner import run_scenario
 
 BARRIER_TIME_CONSTANT_S = 5.0
 
@@ -84,9 +84,9 @@ def test_paper_run_converges_to_v_over_r_and_lyapunov_decreases():
 @pytest.mark.parametrize("root", ["small", "large"])
 def test_barrier_never_increases_on_the_ideal_unicycle(root):
     """S(t) is non-increasing (eq. Lyapunov_function_derivative_new) up to sampling error."""
-    from geofence_mujoco.runlog import derive_columns
-    from geofence_mujoco.runner import make_plant
-    from geofence_mujoco.simulation import check_start, run_loop
+    from geofence_mujoco.loop.simulation import check_start, run_loop
+    from geofence_mujoco.runs.runlog import derive_columns
+    from geofence_mujoco.runs.runner import make_plant
 
     scenario = parse_scenario(scenario_dict(controller={"root": root, "rate_hz": 2000}, duration=15.0))
     law = make_law(scenario)
@@ -99,9 +99,9 @@ def test_barrier_never_increases_on_the_ideal_unicycle(root):
 
 def test_clockwise_scenario_is_the_mirror_image_of_its_counter_clockwise_twin():
     """Reflect y -> -y: the fence (centred on the x axis) maps to itself, ccw becomes cw."""
-    from geofence_mujoco.runlog import derive_columns
-    from geofence_mujoco.runner import make_plant
-    from geofence_mujoco.simulation import check_start, run_loop
+    from geofence_mujoco.loop.simulation import check_start, run_loop
+    from geofence_mujoco.runs.runlog import derive_columns
+    from geofence_mujoco.runs.runner import make_plant
 
     tracks = []
     for direction, sign in (("ccw", 1.0), ("cw", -1.0)):

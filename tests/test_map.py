@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from conftest import REPO, scenario_dict
-from geofence_mujoco import containment_map
-from geofence_mujoco.cli import main as cli_main
-from geofence_mujoco.feasibility import heading_window
-from geofence_mujoco.kinematic import UnicyclePlant
-from geofence_mujoco.output import MARKER_NAME
-from geofence_mujoco.runlog import derive_columns
-from geofence_mujoco.scenario import parse_scenario
-from geofence_mujoco.simulation import make_law, robust_setup, run_loop
+from geofence_mujoco.cli.main import main as cli_main
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.loop.kinematic import UnicyclePlant
+from geofence_mujoco.loop.simulation import make_law, robust_setup, run_loop
+from geofence_mujoco.runs.output import MARKER_NAME
+from geofence_mujoco.runs.runlog import derive_columns
+from geofence_mujoco.sweep import containment_map
 
 SMALL = scenario_dict(
     duration=2.0,
@@ -29,7 +29,7 @@ def scalar_contained(scenario, x, y, heading_rad) -> bool:
     """Whether the scalar loop of ``run`` keeps this start inside the fence (no pre-alignment)."""
     from dataclasses import replace
 
-    from geofence_mujoco.scenario import StartSpec
+    from geofence_mujoco.config.schema import StartSpec
 
     start = StartSpec(x=float(x), y=float(y), heading_deg=float(np.degrees(heading_rad)))
     scenario = replace(scenario, robot=replace(scenario.robot, start=start))
@@ -140,7 +140,7 @@ def test_bad_counts_exit_2_with_one_line(tmp_path, capsys, args, expected):
 
 def test_map_chunks_on_a_dask_cluster_give_the_same_maps(monkeypatch):
     distributed = pytest.importorskip("distributed")
-    from geofence_mujoco import batch
+    from geofence_mujoco.sweep import batch
 
     monkeypatch.setattr(batch, "CHUNK_RUNS", 16)
     scenario = parse_scenario(scenario_dict(duration=1.0, controller={"rate_hz": 100, "kappa": 0.0005}))

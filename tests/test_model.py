@@ -15,11 +15,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from geofence_mujoco.paths import models_dir
 from geofence_mujoco.physics import arena as arena_mod
 from geofence_mujoco.physics.arena import ARENA_NAMES, ArenaSpec, build_arena, compile_physics
+from geofence_mujoco.physics.paths import models_dir
 from geofence_mujoco.physics.robot import build_robot, layout
-from geofence_mujoco.robots import DEFAULT_PRESET, PRESETS
+from geofence_mujoco.robots.presets import DEFAULT_PRESET, PRESETS
 
 KHEPERA = PRESETS["khepera4"]
 WHEEL_RADIUS_M = KHEPERA.wheel_radius_m

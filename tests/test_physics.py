@@ -9,13 +9,13 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import apply_overrides, load_scenario, parse_scenario, read_yaml
+from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import SimulationError
-from geofence_mujoco.feasibility import heading_window
-from geofence_mujoco.results import RunSummary
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.scenario import apply_overrides, load_scenario, parse_scenario, read_yaml
-from geofence_mujoco.simulation import make_law
+from geofence_mujoco.loop.simulation import make_law
+from geofence_mujoco.runs.results import RunSummary
+from geofence_mujoco.runs.runner import run_scenario
 
 PHYSICS_SCENARIOS = sorted(
     p for p in SCENARIOS.glob("*.yaml") if yaml.safe_load(p.read_text()).get("backend") == "physics"
@@ -134,9 +134,9 @@ def test_kinematic_and_physics_agree_on_the_noise_free_experiment():
     Stated tolerance: every physics sample lies within 0.12 m of the kinematic path, the
     last-10-s orbit errors differ by under 4 cm and the steady turn rates by under 3 %.
     """
-    from geofence_mujoco.runlog import derive_columns
-    from geofence_mujoco.runner import make_plant
-    from geofence_mujoco.simulation import check_start, run_loop
+    from geofence_mujoco.loop.simulation import check_start, run_loop
+    from geofence_mujoco.runs.runlog import derive_columns
+    from geofence_mujoco.runs.runner import make_plant
 
     cols = {}
     for backend in ("kinematic", "physics"):

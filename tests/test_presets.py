@@ -17,15 +17,15 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
+from geofence_mujoco.config.loading import load_scenario
+from geofence_mujoco.core.wheels import WheelCommand, wheel_speeds
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.paths import SCENE_FILE, models_dir, robot_xml_path
 from geofence_mujoco.physics.arena import ArenaSpec, arena_names, compile_physics
 from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.physics.paths import SCENE_FILE, models_dir, robot_xml_path
 from geofence_mujoco.physics.robot import layout, robot_xml
-from geofence_mujoco.plants import plant_facts
-from geofence_mujoco.robots import PRESET_NAMES, PRESETS
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.wheels import WheelCommand, wheel_speeds
+from geofence_mujoco.robots.plant_facts import plant_facts
+from geofence_mujoco.robots.presets import PRESET_NAMES, PRESETS
 
 CONTROL_PERIOD_S = 0.01
 

@@ -19,16 +19,16 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import load_scenario, parse_scenario
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.core.wheels import WheelCommand
 from geofence_mujoco.errors import InfeasibleStartError
-from geofence_mujoco.feasibility import heading_window
-from geofence_mujoco.kinematic import UnicyclePlant
-from geofence_mujoco.plants import KHEPERA_MAX_HEADING_GAIN_PER_S
-from geofence_mujoco.robust import CourseEstimator, sampled_margin
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.scenario import load_scenario, parse_scenario
-from geofence_mujoco.simulation import check_start, make_law, robust_setup, run_loop
-from geofence_mujoco.wheels import WheelCommand
+from geofence_mujoco.loop.kinematic import UnicyclePlant
+from geofence_mujoco.loop.robust import CourseEstimator, sampled_margin
+from geofence_mujoco.loop.simulation import check_start, make_law, robust_setup, run_loop
+from geofence_mujoco.robots.plant_facts import KHEPERA_MAX_HEADING_GAIN_PER_S
+from geofence_mujoco.runs.runner import run_scenario
 
 RESIDUAL_M = 0.01
 """The issue's goal for the robust layer's residual orbit error under physics [m]."""

@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS, scenario_dict
+from geofence_mujoco.cli import sweep as command
 from geofence_mujoco.errors import ConfigError, SimulationError
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.sweep import command
+from geofence_mujoco.runs.runner import run_scenario
 from geofence_mujoco.sweep.driver import SweepInterruptedError, run_sweep
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, result_columns
 from geofence_mujoco.sweep.executors import LocalExecutor

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import apply_overrides, parse_scenario, read_yaml
+from geofence_mujoco.loop.simulation import check_start, make_law, run_loop
 from geofence_mujoco.physics.arena import compile_physics
 from geofence_mujoco.physics.backend import arena_spec
-from geofence_mujoco.runlog import CSV_COLUMNS, derive_columns
-from geofence_mujoco.runner import make_plant, run_scenario
-from geofence_mujoco.scenario import apply_overrides, parse_scenario, read_yaml
-from geofence_mujoco.simulation import check_start, make_law, run_loop
+from geofence_mujoco.runs.runlog import CSV_COLUMNS, derive_columns
+from geofence_mujoco.runs.runner import make_plant, run_scenario
 from geofence_mujoco.video import encode, pipeline
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
 from geofence_mujoco.video.hud import fence_warn_threshold_m, hud_lines

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SCENARIOS
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
+from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.loop.simulation import LOG_COLUMNS, ClosedLoop, check_start, make_law, run_loop
 from geofence_mujoco.physics.arena import ARENA_NAMES
-from geofence_mujoco.runner import make_plant, simulate
-from geofence_mujoco.scenario import load_scenario
-from geofence_mujoco.simulation import LOG_COLUMNS, ClosedLoop, check_start, make_law, run_loop
-from geofence_mujoco.view import (
+from geofence_mujoco.runs.runner import make_plant, simulate
+from geofence_mujoco.viewer.session import (
     PUSH_DURATION_S,
     PUSH_FORCE_N,
     SPEED_MAX,
@@ -275,7 +275,7 @@ def test_viewer_scene_gets_the_fence_and_orbit_rings_the_model_lacks():
     import mujoco
 
     from geofence_mujoco.physics.arena import FENCE_RGBA, ORBIT_RGBA, RING_SEGMENTS
-    from geofence_mujoco.view import _draw_rings
+    from geofence_mujoco.viewer.session import _draw_rings
 
     scenario = load_scenario(EXPERIMENT)
     plant = make_plant(scenario)

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from geofence_mujoco.sensing import PoseSensor, SensorModel
-from geofence_mujoco.wheels import SATURATIONS, body_twist, saturate, wheel_speeds
+from geofence_mujoco.core.wheels import SATURATIONS, body_twist, saturate, wheel_speeds
+from geofence_mujoco.loop.sensing import PoseSensor, SensorModel
 
 D = 0.1054
 LIMIT = 0.814

@@ -1,4 +1,4 @@
-<!-- Generated from geofence_mujoco.robots.PRESETS['epuck'] by geofence_mujoco.physics.robot; do not edit: change the numbers and run python -m geofence_mujoco.physics.robot. Numbers and sources: README.md. -->
+<!-- Generated from geofence_mujoco.robots.presets.PRESETS['epuck'] by geofence_mujoco.physics.robot; do not edit: change the numbers and run python -m geofence_mujoco.physics.robot. Numbers and sources: README.md. -->
 <mujoco model="epuck">
   <compiler autolimits="true" angle="radian"/>
   <default>

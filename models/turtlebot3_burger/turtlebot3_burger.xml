@@ -1,4 +1,4 @@
-<!-- Generated from geofence_mujoco.robots.PRESETS['turtlebot3_burger'] by geofence_mujoco.physics.robot; do not edit: change the numbers and run python -m geofence_mujoco.physics.robot. Numbers and sources: README.md. -->
+<!-- Generated from geofence_mujoco.robots.presets.PRESETS['turtlebot3_burger'] by geofence_mujoco.physics.robot; do not edit: change the numbers and run python -m geofence_mujoco.physics.robot. Numbers and sources: README.md. -->
 <mujoco model="turtlebot3_burger">
   <compiler autolimits="true" angle="radian"/>
   <default>

@@ -17,6 +17,7 @@ __version__ = "0.3.0"
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose otherwise
 
 from geofence_mujoco.api import check, load_scenario, run
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import (
     ConfigError,
     GeofenceError,
@@ -25,8 +26,8 @@ from geofence_mujoco.errors import (
     RenderError,
     SimulationError,
 )
-from geofence_mujoco.results import CheckResult, RunResult, RunSummary
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.registration import GYM_ENV_ID, register_gym_env
+from geofence_mujoco.runs.results import CheckResult, RunResult, RunSummary
 
 __all__ = [
     "GYM_ENV_ID",
@@ -46,22 +47,4 @@ __all__ = [
     "run",
 ]
 
-GYM_ENV_ID = "geofence_mujoco/GeofenceKhepera-v0"
-"""The Gymnasium id of :class:`geofence_mujoco.envs.GeofenceEnv`."""
-
-
-def _register_gym_env() -> None:
-    """Register :data:`GYM_ENV_ID` with a string entry point (the env module is not imported).
-
-    No ``max_episode_steps``: the environment truncates at its scenario's duration, which a
-    fixed cap here would override (``gymnasium.make(..., max_episode_steps=N)`` still adds one).
-    """
-    try:
-        from gymnasium.envs.registration import register, registry
-    except ImportError:
-        return
-    if GYM_ENV_ID not in registry:
-        register(id=GYM_ENV_ID, entry_point="geofence_mujoco.envs:GeofenceEnv")
-
-
-_register_gym_env()
+register_gym_env()

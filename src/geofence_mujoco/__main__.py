@@ -2,6 +2,6 @@
 
 import sys
 
-from geofence_mujoco.cli import main
+from geofence_mujoco.cli.main import main
 
 sys.exit(main())

@@ -89,7 +89,7 @@ class ModelError(GeofenceError, ValueError):
 
     It names the quantity in the maths layer's own words (``kappa``, ``fence.radius``), never
     a scenario field; the scenario layer turns it into a :class:`ConfigError` that names the
-    field (:func:`geofence_mujoco.scenario.config_error`).
+    field (:func:`geofence_mujoco.config.schema.config_error`).
 
     Attributes:
         quantity: the offending quantity, in the raising class's terms, or None.

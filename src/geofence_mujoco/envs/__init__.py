@@ -4,7 +4,6 @@
 only imported by ``gymnasium.make``).
 """
 
-from geofence_mujoco import GYM_ENV_ID
 from geofence_mujoco.envs.geofence_env import OBSERVATION_NAMES, GeofenceEnv
 from geofence_mujoco.envs.policies import (
     POLICIES,
@@ -15,6 +14,7 @@ from geofence_mujoco.envs.policies import (
     TowardFencePolicy,
 )
 from geofence_mujoco.envs.shield import GeofenceShield
+from geofence_mujoco.registration import GYM_ENV_ID
 
 ENV_ID = GYM_ENV_ID
 """The Gymnasium id of :class:`GeofenceEnv`."""

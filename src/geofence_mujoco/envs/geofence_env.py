@@ -39,16 +39,23 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from geofence_mujoco.api import ScenarioSource, scenario_from
+from geofence_mujoco.config.fields import reject_unknown_keys
+from geofence_mujoco.config.loading import ScenarioSource, parse_scenario, scenario_from
+from geofence_mujoco.config.schema import Scenario, StartSpec
+from geofence_mujoco.core.feasibility import heading_window, wrap_angle
+from geofence_mujoco.core.geometry import Circle
+from geofence_mujoco.core.wheels import WheelCommand, body_twist, saturate
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.feasibility import heading_window, wrap_angle
-from geofence_mujoco.geometry import Circle
-from geofence_mujoco.robust import RobustLaw
-from geofence_mujoco.runner import make_plant
-from geofence_mujoco.scenario import Scenario, StartSpec, parse_scenario, reject_unknown_keys
-from geofence_mujoco.sensing import PoseSensor
-from geofence_mujoco.simulation import TurnRateLaw, make_controller, make_law, make_sensor_model, robust_setup
-from geofence_mujoco.wheels import WheelCommand, body_twist, saturate
+from geofence_mujoco.loop.robust import RobustLaw
+from geofence_mujoco.loop.sensing import PoseSensor
+from geofence_mujoco.loop.simulation import (
+    TurnRateLaw,
+    make_controller,
+    make_law,
+    make_sensor_model,
+    robust_setup,
+)
+from geofence_mujoco.runs.runner import make_plant
 
 DEFAULT_SCENARIO_NAME = "gym_khepera.yaml"
 """The default scenario file (``scenarios/`` of the repository)."""

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from geofence_mujoco.robust import RobustLaw
-from geofence_mujoco.simulation import make_controller
+from geofence_mujoco.loop.robust import RobustLaw
+from geofence_mujoco.loop.simulation import make_controller
 
 
 def _heading(obs: np.ndarray) -> float:

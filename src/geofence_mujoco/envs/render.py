@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.core.wheels import WheelCommand
 from geofence_mujoco.video.hud import HudPainter, HudValues, fence_warn_threshold_m, format_hud, hud_title
 from geofence_mujoco.video.render import SceneRenderer
-from geofence_mujoco.wheels import WheelCommand
 
 
 class EnvRenderer:

@@ -38,8 +38,8 @@ import math
 import gymnasium as gym
 
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.kinematic import arc
-from geofence_mujoco.simulation import scenario_plant_facts
+from geofence_mujoco.loop.kinematic import arc
+from geofence_mujoco.loop.simulation import scenario_plant_facts
 
 DEFAULT_ENGAGE = 0.7
 """Predicted |E| / delta' from which the shield checks proposals [-]."""

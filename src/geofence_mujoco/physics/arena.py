@@ -23,9 +23,9 @@ import numpy as np
 from dm_control import mjcf
 
 from geofence_mujoco.errors import ModelError
-from geofence_mujoco.paths import SCENE_FILE, models_dir
+from geofence_mujoco.physics.paths import SCENE_FILE, models_dir
 from geofence_mujoco.physics.robot import ROOT_JOINT_NAME, add_robot
-from geofence_mujoco.robots import DEFAULT_PRESET, PRESET_NAMES, RobotDimensions
+from geofence_mujoco.robots.presets import DEFAULT_PRESET, PRESET_NAMES, RobotDimensions
 
 RING_SEGMENTS = 120
 """Boxes per drawn ring (and per wall). Chosen: the chord deviates from the circle by 0.034 % of
@@ -157,7 +157,7 @@ class ArenaSpec:
         start_x_m: Robot start position x [m].
         start_y_m: Robot start position y [m].
         start_heading_rad: Robot start heading [rad], counter-clockwise from +x.
-        robot: The robot's dimensions (:class:`~geofence_mujoco.robots.RobotDimensions`); its
+        robot: The robot's dimensions (:class:`~geofence_mujoco.robots.presets.RobotDimensions`); its
             wheel-speed limit must be finite (it becomes the actuators' ``ctrlrange``).
         preset: The robot preset the dimensions start from; names the robot's chassis body.
         timestep_s: Physics time step [s], in (0, 0.01].

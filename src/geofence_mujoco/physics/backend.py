@@ -25,11 +25,11 @@ import math
 import mujoco
 import numpy as np
 
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.core.wheels import WheelCommand
 from geofence_mujoco.errors import SimulationError
+from geofence_mujoco.loop.simulation import start_pose
 from geofence_mujoco.physics.arena import ArenaSpec, arena_names, compile_physics
-from geofence_mujoco.scenario import Scenario
-from geofence_mujoco.simulation import start_pose
-from geofence_mujoco.wheels import WheelCommand
 
 MODEL_CACHE_SIZE = 8
 """Compiled arenas kept per process (one per distinct geometry) [-]."""
@@ -38,7 +38,7 @@ MAX_TILT_DEG = 30.0
 """Largest lean of the chassis from upright [deg] before the run counts it as tipped over.
 
 Half the static tip-over angle of the Khepera IV model (58 deg over a caster, 60 deg over a
-wheel, :func:`~geofence_mujoco.physics.layout.tip_angles_rad`) and under the TurtleBot3
+wheel, :func:`~geofence_mujoco.robots.layout.tip_angles_rad`) and under the TurtleBot3
 Burger's 37 deg: a robot leaning this far rests on one wheel or a caster edge, no longer on
 both wheels. An upright robot leans far less: 0.04 deg at most in ``khepera_saturation_stress``
 (Khepera, e-puck, TurtleBot3, with the wall), 0.5 deg for the least stable dimensions

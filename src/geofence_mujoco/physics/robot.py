@@ -1,6 +1,6 @@
 """A two-wheeled differential-drive robot, generated as a dm_control MJCF entity from its numbers.
 
-:func:`add_robot` builds the MJCF robot from a :class:`~geofence_mujoco.robots.RobotDimensions`
+:func:`add_robot` builds the MJCF robot from a :class:`~geofence_mujoco.robots.presets.RobotDimensions`
 (wheel radius and separation, body radius and height, mass, wheel-speed limit): the scenario's
 ``robot.preset`` with its explicit ``robot.*`` values put in. It is the one source of the robot
 model: ``models/<preset>/<preset>.xml`` are its output for the presets' own numbers (written by
@@ -8,7 +8,7 @@ model: ``models/<preset>/<preset>.xml`` are its output for the presets' own numb
 stale).
 
 Everything that is not one of those numbers (wheel mass and width, casters, shell clearance,
-servo gain, torque limit) is derived by :func:`~geofence_mujoco.physics.layout.layout`, which
+servo gain, torque limit) is derived by :func:`~geofence_mujoco.robots.layout.layout`, which
 scales the Khepera IV's detail to the robot; this module adds the decoration and writes the MJCF.
 """
 
@@ -20,9 +20,9 @@ from pathlib import Path
 
 from dm_control import mjcf
 
-from geofence_mujoco.paths import robot_xml_path
-from geofence_mujoco.physics.layout import WHEEL_FRICTION, RobotLayout, layout
-from geofence_mujoco.robots import DEFAULT_PRESET, PRESETS, RobotDimensions
+from geofence_mujoco.physics.paths import robot_xml_path
+from geofence_mujoco.robots.layout import WHEEL_FRICTION, RobotLayout, layout
+from geofence_mujoco.robots.presets import DEFAULT_PRESET, PRESETS, RobotDimensions
 
 SKIRT_OVERHANG_M = 0.0002
 SKIRT_HALF_HEIGHT_M = 0.0055
@@ -252,7 +252,8 @@ def robot_xml(preset: str) -> str:
     root = build_robot(PRESETS[preset], preset)
     body = root.to_xml_string(precision=XML_PRECISION)
     return (
-        f"<!-- Generated from geofence_mujoco.robots.PRESETS[{preset!r}] by geofence_mujoco.physics.robot;"
+        f"<!-- Generated from geofence_mujoco.robots.presets.PRESETS[{preset!r}]"
+        " by geofence_mujoco.physics.robot;"
         " do not edit: change the numbers and run python -m geofence_mujoco.physics.robot."
         f" Numbers and sources: README.md. -->\n{body}"
     )

@@ -2,7 +2,7 @@
 
 ``geofence-mujoco sweep SWEEP.yaml`` reads a sweep file, builds and validates every run's
 scenario before any run starts (:mod:`.plan`), runs them in worker processes, on a Dask
-cluster, or (kinematic sweeps) vectorised in chunks by :mod:`geofence_mujoco.batch`
+cluster, or (kinematic sweeps) vectorised in chunks by :mod:`geofence_mujoco.sweep.batch`
 (:mod:`.executors`), saves one row per run in batches under
 ``runs/sweeps/<name>/`` so an interrupted sweep resumes (:mod:`.store`), and writes a
 report with Wilson intervals and plots (:mod:`.report`, :mod:`.plots`).

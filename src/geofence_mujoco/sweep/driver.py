@@ -17,8 +17,8 @@ from geofence_mujoco.errors import (
     GeofenceError,
     one_line,
 )
-from geofence_mujoco.output import folder_lock, lock_path, unwritable
 from geofence_mujoco.progress import progress_bar, wants_progress
+from geofence_mujoco.runs.output import folder_lock, lock_path, unwritable
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
 from geofence_mujoco.sweep.executors import Executor
 from geofence_mujoco.sweep.plan import PlannedRun, SweepPlan
@@ -80,7 +80,7 @@ def run_sweep(
 
     Raises:
         ConfigError: ``out_dir`` holds another sweep's results (before anything is written),
-            or another process is writing it (:func:`geofence_mujoco.output.folder_lock`).
+            or another process is writing it (:func:`geofence_mujoco.runs.output.folder_lock`).
         SweepInterruptedError: the sweep stopped early; rerun to resume.
     """
     with _locked(out_dir):

@@ -21,9 +21,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import EXIT_INTERRUPTED, InfeasibleStartError, SimulationError
-from geofence_mujoco.runner import run_scenario
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.runs.runner import run_scenario
 
 OUTCOMES = ("contained", "breach", "infeasible", "simulation_error", "error")
 FAILED_OUTCOMES = ("simulation_error", "error")
@@ -67,13 +67,13 @@ def run_task(task: RunTask) -> dict[str, Any]:
 
 
 def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
-    """Run kinematic tasks that share one loop shape at once (:mod:`geofence_mujoco.batch`).
+    """Run kinematic tasks that share one loop shape at once (:mod:`geofence_mujoco.sweep.batch`).
 
     Returns the rows :func:`run_task` would return, in task order. A task the batch engine
     cannot finish (its pose turned non-finite, its pre-alignment timed out) is run by
     :func:`run_task`, which reports its partial log.
     """
-    from geofence_mujoco import batch
+    from geofence_mujoco.sweep import batch
 
     rows: list[dict[str, Any] | None] = [None] * len(tasks)
     prepared, slots, cache = [], [], {}

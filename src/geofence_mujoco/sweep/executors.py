@@ -3,7 +3,7 @@
 The ``local`` and ``dask`` executors map :func:`geofence_mujoco.sweep.execute.run_task` over
 the tasks; the ``batch`` executor maps
 :func:`~geofence_mujoco.sweep.execute.run_chunk_tasks` over chunks of kinematic tasks (the
-vectorised engine of :mod:`geofence_mujoco.batch`), in this process, a ``spawn`` pool or as
+vectorised engine of :mod:`geofence_mujoco.sweep.batch`), in this process, a ``spawn`` pool or as
 Dask tasks. Each yields the result rows as they finish (in any order); the rows do not
 depend on the executor because each task carries its whole scenario. ``auto`` (the default)
 is ``batch`` when every run of the sweep can be batched and ``local`` otherwise. Dask is
@@ -20,9 +20,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any, Protocol
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.resources import check_workers
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.runs.resources import check_workers
 from geofence_mujoco.sweep.execute import RunTask, ignore_interrupts, run_chunk_tasks, run_task
 from geofence_mujoco.sweep.interrupts import ignoring_interrupts
 
@@ -181,7 +181,7 @@ class DaskExecutor:
 
 
 class BatchExecutor:
-    """Runs kinematic tasks in chunks through the batch engine (:mod:`geofence_mujoco.batch`).
+    """Runs kinematic tasks in chunks through the batch engine (:mod:`geofence_mujoco.sweep.batch`).
 
     Args:
         workers: processes, >= 1; 1 runs every chunk in this process, more run chunks in a
@@ -205,7 +205,7 @@ class BatchExecutor:
 def chunk_tasks(tasks: Sequence[RunTask], workers: int = 1) -> list[list[RunTask]]:
     """Tasks cut into chunks that share a loop shape, of at most ``batch.CHUNK_RUNS`` runs and
     small enough that ``workers`` processes all get one."""
-    from geofence_mujoco import batch
+    from geofence_mujoco.sweep import batch
 
     size = max(1, min(batch.CHUNK_RUNS, -(-len(tasks) // max(1, workers))))
     return batch.group_by_shape(tasks, lambda task: batch.loop_shape(task.scenario), size)
@@ -220,7 +220,7 @@ def resolve_executor(kind: str, scenarios: Sequence[Scenario]) -> str:
     """
     if kind not in ("auto", "batch"):
         return kind
-    from geofence_mujoco import batch
+    from geofence_mujoco.sweep import batch
 
     for scenario in scenarios:
         err = batch.refusal(scenario)

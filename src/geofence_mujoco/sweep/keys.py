@@ -2,7 +2,7 @@
 
 A sweep file names scenario values by these dotted keys; this module lists them (so a typo
 gets a "did you mean"), and reads a value back from a validated
-:class:`~geofence_mujoco.scenario.Scenario`, where it has its checked type (a float field
+:class:`~geofence_mujoco.config.schema.Scenario`, where it has its checked type (a float field
 given as ``1`` reads back as ``1.0``).
 """
 
@@ -14,8 +14,9 @@ import typing
 from collections.abc import Iterable
 from typing import Any
 
+from geofence_mujoco.config.fields import did_you_mean
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import Scenario, did_you_mean
 
 RESERVED_KEYS = ("name", "version")
 """Scenario keys a sweep may not set: the sweep names every run itself."""

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from geofence_mujoco.scenario import Scenario
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.sweep.grid import cells
 from geofence_mujoco.sweep.plan import SweepPlan
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from geofence_mujoco.errors import one_line
-from geofence_mujoco.runlog import write_json
+from geofence_mujoco.runs.runlog import write_json
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, OUTCOMES
 from geofence_mujoco.sweep.grid import cells
 from geofence_mujoco.sweep.plan import REDRAWS_COLUMN, SweepPlan

@@ -14,15 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from geofence_mujoco.config.fields import NAME_PATTERN, reject_unknown_keys
+from geofence_mujoco.config.loading import parse_override, read_yaml, set_dotted
+from geofence_mujoco.config.schema import MAX_SEED
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.scenario import (
-    MAX_SEED,
-    NAME_PATTERN,
-    parse_override,
-    read_yaml,
-    reject_unknown_keys,
-    set_dotted,
-)
 from geofence_mujoco.sweep.distributions import Distribution, parse_distribution
 from geofence_mujoco.sweep.grid import GridAxis, Override, cell_count, parse_axis
 from geofence_mujoco.sweep.keys import check_key, did_you_mean

@@ -12,7 +12,7 @@ In the sweep file (section ``start``)::
                              # heading up to this many times (0: the sample is infeasible)
 
 Positions are drawn uniformly by area. The feasible window is the set of headings with
-|E(0)| < delta_T (:func:`geofence_mujoco.feasibility.heading_window`); its edges are kept
+|E(0)| < delta_T (:func:`geofence_mujoco.core.feasibility.heading_window`); its edges are kept
 at a relative :data:`WINDOW_SHRINK` of its width, so rounding never lands a draw outside.
 """
 
@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from geofence_mujoco.config.fields import did_you_mean, reject_unknown_keys
+from geofence_mujoco.core.feasibility import HeadingWindow, wrap_angle
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.feasibility import HeadingWindow, wrap_angle
-from geofence_mujoco.scenario import did_you_mean, reject_unknown_keys
 
 REGIONS = ("fixed", "disc", "annulus")
 HEADINGS = ("fixed", "uniform", "feasible")

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from geofence_mujoco.errors import ConfigError, OutputError, one_line
-from geofence_mujoco.output import TOOL, check_creatable, unwritable
+from geofence_mujoco.runs.output import TOOL, check_creatable, unwritable
 
 MANIFEST_NAME = "sweep.json"
 PARTS_DIR = "parts"

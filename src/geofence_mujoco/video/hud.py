@@ -15,8 +15,8 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from geofence_mujoco.scenario import Scenario
-from geofence_mujoco.simulation import PHASE_LAW
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.loop.simulation import PHASE_LAW
 
 REFERENCE_HEIGHT_PX = 720
 """Frame height [px] at which the sizes below apply; they scale linearly with the height."""

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import RenderError
 from geofence_mujoco.progress import progress_bar, wants_progress
-from geofence_mujoco.scenario import Scenario
 from geofence_mujoco.video.frames import frame_rows
 from geofence_mujoco.video.hud import (
     HUD_COLUMNS,
@@ -139,7 +139,7 @@ def plan_frames(
     Raises:
         ValueError: An empty log.
     """
-    from geofence_mujoco.simulation import make_law
+    from geofence_mujoco.loop.simulation import make_law
 
     n_rows = len(cols["t"])
     if n_rows == 0:

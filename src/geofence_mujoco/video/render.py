@@ -31,6 +31,7 @@ import cv2
 import mujoco
 import numpy as np
 
+from geofence_mujoco.config.schema import Scenario, VideoSpec
 from geofence_mujoco.physics.arena import (
     FENCE_RGBA,
     ORBIT_RGBA,
@@ -44,8 +45,7 @@ from geofence_mujoco.physics.arena import (
     top_view,
 )
 from geofence_mujoco.physics.backend import arena_spec
-from geofence_mujoco.robots import PRESETS
-from geofence_mujoco.scenario import Scenario, VideoSpec
+from geofence_mujoco.robots.presets import PRESETS
 
 
 def camera_name(names: ArenaNames, camera: str) -> str:

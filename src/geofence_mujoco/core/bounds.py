@@ -1,0 +1,98 @@
+"""Post-design bounds of Theorem ``thm6`` for a given initial pose.
+
+Pure numpy. With S(0) the barrier at the start, Theta = sqrt(1 - e^{-2 S(0)}), which
+simplifies to |E(0)| / delta_T, and nu_{+-Theta} = |alpha| +- Theta delta_T for alpha_s
+(``convex_combination_radii_positive`` / ``_negative``; roles swap for alpha_l).
+
+Two details differ from the printed theorem, both deliberate:
+
+* Where sigma divides, |sigma| is used: sigma < 0 for alpha_l and for clockwise motion, and
+  a bound on |omega| must be positive.
+* The printed denominators delta_T^2 (1 - Theta)^2 are kept as ``omega_max`` (the paper's
+  bound); the derivation gives delta_T^2 - |E|^2 >= delta_T^2 (1 - Theta^2), a tighter but
+  still valid bound, reported as ``omega_max_tight``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from geofence_mujoco.core.control import MobiusLaw
+from geofence_mujoco.errors import ModelError
+
+
+class Thm6Bounds(NamedTuple):
+    """Bounds that hold for all t >= 0 under the continuous law (Theorem ``thm6``)."""
+
+    theta_ratio: float
+    """Theta = |E(0)| / delta_T, in [0, 1)."""
+    error_abs_max: float
+    """delta_T Theta (eq. ``strict_bound_error``)."""
+    rho_abs_min: float
+    """Lower end of eq. ``strict_bound_rho``."""
+    rho_abs_max: float
+    """Upper end of eq. ``strict_bound_rho``."""
+    big_omega_max_radps: float
+    """Bound on |Omega| (``stric_bound_Omega_1`` / ``_2``) [rad/s]."""
+    omega_max_radps: float
+    """Bound on |omega| as printed (``strict_bound_omega_1`` / ``_2``) [rad/s]."""
+    omega_max_tight_radps: float
+    """The same with (1 - Theta^2) in the denominator [rad/s]."""
+    position_center_xy_m: tuple[float, float]
+    """Centre of the disc of eq. ``r_bound_new`` (world frame) [m]."""
+    position_radius_m: float
+    """Radius of that disc [m]."""
+
+
+def thm6_bounds(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> Thm6Bounds:
+    """Evaluate Theorem ``thm6`` for a feasible start pose.
+
+    For the robust layer's law the barrier term uses its delta' and is capped at its
+    ``max_gain``; |E| and the position disc do not depend on the barrier.
+
+    Raises:
+        ValueError: the pose is not feasible (|E(0)| >= delta_T), where no bound exists.
+    """
+    g = law.geometry
+    a = g.alpha
+    delta = g.delta_T
+    error0 = float(abs(law.transformed_state(x_m, y_m, heading_rad).error))
+    if error0 >= delta:
+        raise ModelError(
+            f"|E(0)| = {error0:.6g} >= delta_T = {delta:.6g}: Theorem thm6 needs a feasible start"
+        )
+    theta_ratio = error0 / delta
+    # nu_Theta, the bound that matters for the fence (upper for alpha_s, lower for alpha_l).
+    nu = (1.0 - theta_ratio) * abs(a) + theta_ratio * g.fence_image_radius
+    rho_min, rho_max = abs(a) - theta_ratio * delta, abs(a) + theta_ratio * delta
+    sigma_abs = abs(law.sigma)
+    speed_gain = law.speed_std / sigma_abs * abs(a / (1.0 - a * a))
+    barrier_delta = law.barrier_delta
+    if error0 >= barrier_delta:
+        raise ModelError(
+            f"|E(0)| = {error0:.6g} >= the robust barrier delta' = {barrier_delta:.6g}: "
+            "Theorem thm6 needs a feasible start"
+        )
+    barrier_ratio = error0 / barrier_delta
+
+    def barrier_term(denominator: float) -> float:
+        gain = min(law.kappa / (barrier_delta * barrier_delta * denominator), law.max_gain)
+        return gain * rho_max / sigma_abs
+
+    loose, tight = (1.0 - barrier_ratio) ** 2, 1.0 - barrier_ratio**2
+    big_omega_max = speed_gain * (1.0 + rho_max) ** 2 + barrier_term(loose)
+    turn_part = speed_gain * ((1.0 + sigma_abs + rho_max) ** 2 - sigma_abs**2)
+    center_std = -(a * a - nu * nu) / (a * (1.0 - nu * nu))
+    radius_std = abs(nu * (1.0 - a * a) / (a * (1.0 - nu * nu)))
+    center = g.frame.from_standard(complex(center_std))
+    return Thm6Bounds(
+        theta_ratio=theta_ratio,
+        error_abs_max=delta * theta_ratio,
+        rho_abs_min=rho_min,
+        rho_abs_max=rho_max,
+        big_omega_max_radps=big_omega_max,
+        omega_max_radps=turn_part + barrier_term(loose),
+        omega_max_tight_radps=turn_part + barrier_term(tight),
+        position_center_xy_m=(center.real, center.imag),
+        position_radius_m=radius_std * g.orbit.radius_m,
+    )

@@ -1,0 +1,211 @@
+"""The a-priori figures of a scenario, as printed by ``geofence-mujoco check``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geofence_mujoco.core.bounds import thm6_bounds
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
+from geofence_mujoco.runs.resources import describe_need, estimate_run
+from geofence_mujoco.runs.results import CheckResult
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.loop.simulation import ROBUST_PARTS, make_law, robust_setup, start_pose
+
+
+def barrier_time_constant(delta: float, kappa: float, max_gain: float = math.inf) -> float:
+    """2 / min(kappa / delta^2, max_gain): the decay time of |E| near the orbit [s].
+
+    From eq. ``error_transformed_plane_dot`` with eq. ``control_law_transformed``,
+    E_dot = -g <E, e^{i gamma}> e^{i gamma} with g = kappa / (delta^2 - |E|^2): E shrinks along
+    the turning heading at rate g, on average half of it over a turn. It describes the
+    component of E along e^{i gamma} only; the robust layer's gain cap bounds g.
+    """
+    return 2.0 / min(kappa / (delta * delta), max_gain)
+
+
+KAPPA_NOTE = (
+    "kappa acts in the transformed plane: the same kappa behaves differently for every "
+    "geometry; kappa: auto picks it from the plant's gain limit, or choose kappa = 2 delta^2 / tau"
+)
+
+
+def robot_warnings(scenario: Scenario) -> list[str]:
+    """What ``check`` can tell in advance about the physics robot: a turn on the orbit whose
+    sideways acceleration v^2 / r_d tips it over a wheel or makes its wheels slide."""
+    if scenario.backend != "physics":
+        return []
+    dims = scenario.robot.dimensions
+    accel = scenario.robot.speed**2 / scenario.geometry.orbit.radius
+    warnings = []
+    if accel >= tip_accel_mps2(dims):
+        warnings.append(
+            f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the robot tips "
+            f"over a wheel at {tip_accel_mps2(dims):.3g} m/s^2 (the run will stop as tipped over)"
+        )
+    if accel >= slide_accel_mps2():
+        warnings.append(
+            f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the wheels "
+            f"slide at {slide_accel_mps2():.3g} m/s^2 (the robot cannot hold the orbit)"
+        )
+    return warnings
+
+
+def a_priori(scenario: Scenario) -> CheckResult:
+    """Roots, delta_T, |E(0)|, feasibility, heading window, the thm6 omega bound, the estimate.
+
+    Raises:
+        InfeasibleStartError: the start is at the Möbius map's pole (no heading window).
+    """
+    setup = robust_setup(scenario)
+    law = make_law(scenario, setup)
+    g = law.geometry
+    x, y, heading = start_pose(scenario)
+    state = law.transformed_state(x, y, heading)
+    error0 = float(abs(state.error))
+    feasible = error0 < law.barrier_delta
+    window = heading_window(law, x, y)
+    paper_window = heading_window(law, x, y, law.delta_T)
+    barrier_gain = setup.kappa / (law.barrier_delta * law.barrier_delta)
+    robot = scenario.robot
+    # Largest |omega| the wheels allow while keeping speed v: v + (d_w / 2)|omega| <= limit.
+    omega_wheel_max = (
+        2.0 * (robot.dimensions.wheel_speed_limit_mps - robot.speed) / robot.dimensions.wheel_separation_m
+    )
+    estimate = estimate_run(scenario, video=False)
+    report: dict[str, Any] = {
+        "scenario": scenario.name,
+        "backend": scenario.backend,
+        "lam": g.lam,
+        "mu": g.mu,
+        "alpha_s": g.roots.alpha_s,
+        "alpha_l": g.roots.alpha_l,
+        "root": g.root,
+        "alpha": g.alpha,
+        "sigma": law.sigma,
+        "sign_delta": g.sign_delta,
+        "direction": scenario.geometry.orbit.direction,
+        "orbit_image_radius": g.orbit_image_radius,
+        "fence_image_radius": g.fence_image_radius,
+        "delta_T": law.delta_T,
+        "fence_margin_m": scenario.controller.fence_margin,
+        "rho0": [float(state.rho.real), float(state.rho.imag)],
+        "gamma0_deg": math.degrees(math.atan2(state.heading_unit.imag, state.heading_unit.real)),
+        "E0": error0,
+        "feasible": feasible,
+        "paper_feasible": error0 < law.delta_T,
+        "heading_deg": scenario.robot.start.heading_deg,
+        "heading_window_deg": window.intervals_deg(),
+        "heading_window_width_deg": math.degrees(window.width_rad),
+        "paper_heading_window_deg": paper_window.intervals_deg(),
+        "paper_heading_window_width_deg": math.degrees(paper_window.width_rad),
+        "best_heading_deg": math.degrees(window.best_heading_rad),
+        "robust": setup.to_dict(),
+        "robot": robot.resolved(),
+        "prealign": scenario.robot.prealign,
+        "omega_bound": None,
+        "omega_bound_tight": None,
+        "omega_wheel_max_radps": omega_wheel_max,
+        "omega_bound_fits_wheels": None,
+        "E_bound": None,
+        "position_bound": None,
+        "steady_state_omega_radps": robot.speed / scenario.geometry.orbit.radius,
+        "kappa": setup.kappa,
+        "kappa_given": scenario.controller.kappa,
+        "barrier_gain_per_s": barrier_gain,
+        "kappa_exceeds_plant": barrier_gain > setup.plant_gain_limit_per_s,
+        "barrier_time_constant_s": barrier_time_constant(law.barrier_delta, setup.kappa, law.max_gain),
+        "kappa_note": KAPPA_NOTE,
+        "estimate_time_s": estimate.time_s,
+        "estimate_memory_bytes": int(estimate.memory_bytes),
+        "robot_warnings": tuple(robot_warnings(scenario)),
+    }
+    if feasible:
+        b = thm6_bounds(law, x, y, heading)
+        report.update(
+            omega_bound=b.omega_max_radps,
+            omega_bound_tight=b.omega_max_tight_radps,
+            omega_bound_fits_wheels=b.omega_max_radps <= omega_wheel_max,
+            E_bound=b.error_abs_max,
+            position_bound={"center": list(b.position_center_xy_m), "radius": b.position_radius_m},
+        )
+    return CheckResult(**report)
+
+
+def format_report(result: CheckResult) -> str:
+    """Human-readable lines of :func:`a_priori`."""
+    report = result.to_dict()
+    window = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["heading_window_deg"]) or "none"
+    lines = [
+        f"scenario           {report['scenario']} ({report['backend']} backend)",
+        f"standard form      lambda = {report['lambda']:.6g}, mu = {report['mu']:.6g}",
+        f"roots              alpha_s = {report['alpha_s']:.6g}, alpha_l = {report['alpha_l']:.6g}",
+        f"chosen             {report['root']} root: alpha = {report['alpha']:.6g}, "
+        f"sigma = {report['sigma']:.6g} ({report['direction']})",
+        f"images             |w| = {report['orbit_image_radius']:.6g} (orbit), "
+        f"{report['fence_image_radius']:.6g} (fence)",
+        f"delta_T            {report['delta_T']:.6g}",
+    ]
+    r = report["robot"]
+    lines.append(
+        f"robot              {r['preset']}: wheel radius {r['wheel_radius_m']:g} m, separation "
+        f"{r['wheel_separation_m']:g} m, body radius {r['body_radius_m']:g} m, wheel limit "
+        f"{r['wheel_speed_limit_mps']:g} m/s"
+    )
+    robust = report["robust"]
+    if robust["enabled"]:
+        parts = [name for name in ROBUST_PARTS if robust[name]]
+        lines.append(f"robust layer       on: {', '.join(parts) or 'no part'}")
+        if robust["margin"] is not None:
+            m = robust["margin"]
+            lines.append(
+                f"sampled margin     delta' = {robust['delta_robust']:.6g} = delta_T - {m['total']:.3g} "
+                f"(noise {m['noise_position']:.3g} + {m['noise_heading']:.3g}, hold {m['hold_heading']:.3g}, "
+                f"latency {m['latency']:.3g}; |dE/dr| <= {m['lipschitz']:.3g} /m)"
+            )
+        lines.append(
+            f"gain cap           {robust['max_gain_per_s']:.3g} 1/s (plant follows "
+            f"{robust['plant_gain_limit_per_s']:.3g} 1/s)"
+        )
+        paper = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["paper_heading_window_deg"]) or "none"
+        lines.append(f"paper window       {paper} deg (|E| < delta_T)")
+    else:
+        lines.append("robust layer       off: the paper's law as printed")
+    delta_name = "delta'" if robust["margin"] is not None else "delta_T"
+    delta = robust["delta_robust"] if robust["margin"] is not None else report["delta_T"]
+    verdict = "feasible (<" if report["feasible"] else "INFEASIBLE (>="
+    lines += [
+        f"|E(0)|             {report['E0']:.6g} -> {verdict} {delta_name} = {delta:.6g})",
+        f"heading window     {window} deg (width {report['heading_window_width_deg']:.2f}, "
+        f"best {report['best_heading_deg']:.2f}, start {report['heading_deg']:g})",
+    ]
+    if report["feasible"]:
+        fits = "fits" if report["omega_bound_fits_wheels"] else "does NOT fit"
+        lines.append(
+            f"thm6 |omega| bound {report['omega_bound']:.6g} rad/s "
+            f"(tight {report['omega_bound_tight']:.6g}); "
+            f"{fits} the wheels (max {report['omega_wheel_max_radps']:.6g} rad/s at this speed)"
+        )
+    elif report["prealign"]:
+        lines.append("pre-alignment      on: the robot will first turn in place to the best heading")
+    given = report["kappa_given"]
+    shown = f"auto = {report['kappa']:.4g}" if robust["kappa_auto"] else f"{given:g}"
+    if not robust["kappa_auto"] and report["kappa"] != given:
+        shown += f" ({report['kappa']:.4g} with delta')"
+    lines.append(
+        f"kappa              {shown}: barrier gain kappa / delta^2 = "
+        f"{report['barrier_gain_per_s']:.3g} 1/s, decay time of |E| near the orbit "
+        f"{report['barrier_time_constant_s']:.3g} s"
+    )
+    if report["kappa_exceeds_plant"]:
+        lines.append(
+            f"WARNING            kappa asks for a heading gain of {report['barrier_gain_per_s']:.3g} 1/s; "
+            f"this plant follows {robust['plant_gain_limit_per_s']:.3g} 1/s"
+            + (" (the gain cap holds it there)" if robust["gain_cap"] else "; expect chatter or a breach")
+        )
+    lines += [f"WARNING            {warning}" for warning in report["robot_warnings"]]
+    lines.append(f"note               {report['kappa_note']}")
+    need = describe_need(result.estimate_time_s, result.estimate_memory_bytes)
+    lines.append(f"run estimate       {need} (without video)")
+    return "\n".join(lines)

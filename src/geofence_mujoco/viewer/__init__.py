@@ -1,0 +1,1 @@
+"""The interactive MuJoCo viewer (``geofence-mujoco view``): the same closed loop, live."""
