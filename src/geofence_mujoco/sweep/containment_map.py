@@ -174,10 +174,11 @@ def chunk_inputs(plan: MapPlan, start: int, stop: int):
     m, k = plan.headings_rad.size, plan.seeds.size
     run = np.arange(start, stop)
     pos = run // (m * k)
-    p = {name: np.full(run.size, plan.shared.params[name]) for name in batch.PARAMS}
-    p["x0"], p["y0"] = plan.x_m[ix[pos]], plan.y_m[iy[pos]]
-    p["h0"] = plan.headings_rad[(run // k) % m]
-    return batch.loop_shape(plan.scenario), p, plan.seeds[run % k], np.zeros(run.size, dtype=bool)
+    start = batch.StartTerms(
+        plan.x_m[ix[pos]], plan.y_m[iy[pos]], plan.headings_rad[(run // k) % m], np.zeros(run.size)
+    )
+    params = plan.shared.params.repeated(run.size).with_start(start)
+    return batch.loop_shape(plan.scenario), params, plan.seeds[run % k], np.zeros(run.size, dtype=bool)
 
 
 def map_chunk(plan: MapPlan, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, int, int]:
