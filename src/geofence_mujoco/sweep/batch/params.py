@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TypeVar
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from geofence_mujoco.loop.simulation import (
     scenario_plant_facts,
     start_pose,
 )
+
+Terms = TypeVar("Terms")
+"""One of the terms groups of :class:`KernelParams`."""
 
 
 @dataclass(frozen=True)
@@ -185,6 +189,14 @@ def stack(params: Sequence[KernelParams]) -> KernelParams:
     return _combine(np.concatenate, params)
 
 
+def concat(groups: Sequence[Terms]) -> Terms:
+    """One terms group (e.g. :class:`LawTerms`) of the runs of ``groups``, in order."""
+    cls = type(groups[0])
+    return cls(
+        **{f.name: np.concatenate([getattr(g, f.name) for g in groups]) for f in dataclasses.fields(cls)}
+    )
+
+
 def _combine(fn: Callable[[list[np.ndarray]], np.ndarray], params: Sequence[KernelParams]) -> KernelParams:
     """Apply ``fn`` to the lists of each array over ``params``, group by group."""
     groups = {}
@@ -212,8 +224,8 @@ def kernel_params(scenario: Scenario, law: MobiusLaw, setup: RobustSetup) -> Ker
         "heading_std_rad": math.radians(scenario.sensors.heading_noise_std_deg),
     }
     return KernelParams(
-        frame=_one_run(FrameTerms, _frame_terms(law)),
-        law=_one_run(LawTerms, _law_terms(law)),
+        frame=frame_terms(law),
+        law=law_terms(law),
         drive=_one_run(DriveTerms, _drive_terms(scenario, setup)),
         start=_one_run(StartTerms, start),
         noise=_one_run(NoiseTerms, noise),
@@ -226,42 +238,50 @@ def _one_run(cls, values: dict[str, float]):
     return cls(**{name: np.array([value], dtype=float) for name, value in values.items()})
 
 
-def _frame_terms(law: MobiusLaw) -> dict[str, float]:
+def frame_terms(law: MobiusLaw) -> FrameTerms:
+    """The one-run :class:`FrameTerms` of a law's geometry."""
     frame = law.geometry.frame
     factor = complex(frame.to_standard(frame.origin + 1.0))
-    return {
-        "origin_x_m": frame.origin.real,
-        "origin_y_m": frame.origin.imag,
-        "factor_re_per_m": factor.real,
-        "factor_im_per_m": factor.imag,
-        "rotation_rad": frame.rotation_rad,
-        "cos_rotation": math.cos(frame.rotation_rad),
-        "sin_rotation": math.sin(frame.rotation_rad),
-    }
+    return _one_run(
+        FrameTerms,
+        {
+            "origin_x_m": frame.origin.real,
+            "origin_y_m": frame.origin.imag,
+            "factor_re_per_m": factor.real,
+            "factor_im_per_m": factor.imag,
+            "rotation_rad": frame.rotation_rad,
+            "cos_rotation": math.cos(frame.rotation_rad),
+            "sin_rotation": math.sin(frame.rotation_rad),
+        },
+    )
 
 
-def _law_terms(law: MobiusLaw) -> dict[str, float]:
+def law_terms(law: MobiusLaw) -> LawTerms:
+    """The one-run :class:`LawTerms` of a law."""
     g = law.geometry
     factor = complex(g.frame.to_standard(g.frame.origin + 1.0))
     a, delta = g.alpha, law.barrier_delta
-    return {
-        "alpha": a,
-        "sign_delta": g.sign_delta,
-        "sigma": law.sigma,
-        "inv_sigma": 1.0 / law.sigma,
-        "speed_mps": law.speed_mps,
-        "speed_std_per_s": law.speed_std,
-        "rate_gain": abs(a * (1.0 - a * a)),
-        "two_alpha": 2.0 * a,
-        "alpha2": a * a,
-        "one_minus_alpha2": 1.0 - a * a,
-        "alpha_factor_re_per_m": a * factor.real,
-        "alpha_factor_im_per_m": a * factor.imag,
-        "kappa": law.kappa,
-        "max_gain_per_s": law.max_gain,
-        "barrier_delta2": delta * delta,
-        "barrier_floor2": law.barrier_floor * delta * delta,
-    }
+    return _one_run(
+        LawTerms,
+        {
+            "alpha": a,
+            "sign_delta": g.sign_delta,
+            "sigma": law.sigma,
+            "inv_sigma": 1.0 / law.sigma,
+            "speed_mps": law.speed_mps,
+            "speed_std_per_s": law.speed_std,
+            "rate_gain": abs(a * (1.0 - a * a)),
+            "two_alpha": 2.0 * a,
+            "alpha2": a * a,
+            "one_minus_alpha2": 1.0 - a * a,
+            "alpha_factor_re_per_m": a * factor.real,
+            "alpha_factor_im_per_m": a * factor.imag,
+            "kappa": law.kappa,
+            "max_gain_per_s": law.max_gain,
+            "barrier_delta2": delta * delta,
+            "barrier_floor2": law.barrier_floor * delta * delta,
+        },
+    )
 
 
 def _drive_terms(scenario: Scenario, setup: RobustSetup) -> dict[str, float]:
