@@ -64,15 +64,61 @@ def differences(local: dict, other: dict) -> list[str]:
     return out
 
 
-@pytest.fixture(scope="module")
-def equality(tmp_path_factory):
-    """The equality sweep's plan, and its feasible runs through the local and the batch path."""
-    folder = tmp_path_factory.mktemp("equality")
-    plan = plan_sweep(load_sweep(write_sweep(folder, EQUALITY_SWEEP, KHEPERA_KINEMATIC)))
+GENERAL_GEOMETRIES = {
+    # The frame's rotation, origin and scale are all non-zero: orbit centres off the origin,
+    # fence centres at angles of 130, -127 and 68 degrees from them, orbit radii 0.25-2 m.
+    "rotated": {
+        "geometry.orbit.center": [1.5, -0.8],
+        "geometry.orbit.radius": 0.6,
+        "geometry.fence.center": [1.2, -0.45],
+        "geometry.fence.radius": 1.25,
+        "robot.speed": 0.75,
+    },
+    "far_and_large": {
+        "geometry.orbit.center": [-40.0, 25.0],
+        "geometry.orbit.radius": 2.0,
+        "geometry.fence.center": [-41.5, 23.0],
+        "geometry.fence.radius": 5.2,
+        "robot.speed": 0.8,
+    },
+    "small": {
+        "geometry.orbit.center": [0.3, 0.9],
+        "geometry.orbit.radius": 0.25,
+        "geometry.fence.center": [0.36, 1.05],
+        "geometry.fence.radius": 0.5,
+        "robot.speed": 0.3,
+    },
+}
+GENERAL_SWEEP = {
+    **EQUALITY_SWEEP,
+    "name": "general_equality",
+    "samples": 12,
+    "grid": {
+        "geometry": GENERAL_GEOMETRIES,
+        "controller.root": ["small", "large"],
+        "controller.robust.enabled": [True, False],
+        "robot.prealign": [True, False],
+    },
+    "random": {
+        **EQUALITY_SWEEP["random"],
+        "robot.saturation": {"choice": ["clip", "scale", "turn_priority"]},
+    },
+}
+
+
+def local_and_batch_rows(folder, sweep: dict):
+    """A sweep's plan, its feasible runs' local rows, and their batch rows by run index."""
+    plan = plan_sweep(load_sweep(write_sweep(folder, sweep, KHEPERA_KINEMATIC)))
     tasks = [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None]
     local = [run_task(task) for task in tasks]
     rows = {row["run"]: row for chunk in chunk_tasks(tasks) for row in run_chunk_tasks(chunk)}
     return plan, local, rows
+
+
+@pytest.fixture(scope="module")
+def equality(tmp_path_factory):
+    """The equality sweep's plan, and its feasible runs through the local and the batch path."""
+    return local_and_batch_rows(tmp_path_factory.mktemp("equality"), EQUALITY_SWEEP)
 
 
 def test_batch_rows_equal_local_rows_with_noise_saturation_both_roots_and_directions(equality):
@@ -91,6 +137,60 @@ def test_batch_rows_equal_local_rows_with_noise_saturation_both_roots_and_direct
     assert any(r["prealigned"] for r in local) and any(not r["prealigned"] for r in local)
     assert all(r["robust.course_tau_slip_s"] is None for r in local)  # no sideslip to learn
     assert "contained" in {r["outcome"] for r in local}
+
+
+@pytest.mark.slow
+def test_batch_rows_equal_local_rows_on_geometries_in_general_position(tmp_path):
+    plan, local, rows = local_and_batch_rows(tmp_path, GENERAL_SWEEP)
+    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    assert not {k: v for k, v in mismatches.items() if v}
+    scenarios = {r.index: r.scenario for r in plan.runs}
+    ran = [scenarios[row["run"]] for row in local]
+    frames = {s.law_geometry.frame for s in ran}
+    assert len(frames) == len(GENERAL_GEOMETRIES)
+    assert all(f.rotation_rad != 0.0 and f.origin != 0.0 and f.scale_m != 1.0 for f in frames)
+    assert {(s.controller.root, s.geometry.orbit.direction) for s in ran} == {
+        (root, direction) for root in ("small", "large") for direction in ("ccw", "cw")
+    }
+    assert {s.sensors.latency_steps for s in ran} == {0, 1, 2}
+    assert any(r["saturated_fraction"] > 0.0 for r in local)
+    assert any(r["prealigned"] for r in local) and any(not r["prealigned"] for r in local)
+    assert "contained" in {r["outcome"] for r in local}
+
+
+def mixed_shape_tasks() -> list[RunTask]:
+    """12 tasks of 12 loop shapes (duration, rate, latency, robust layer), speeds and starts mixed."""
+    tasks = []
+    for i in range(12):
+        raw = scenario_dict(
+            duration=[1.0, 2.0, 3.0][i % 3],
+            controller={"rate_hz": [50, 100][i // 3 % 2], "robust": {"enabled": i // 6 == 1}},
+            robot={
+                "speed": [0.3, 0.5, 0.7, 0.6][i % 4],
+                "wheel_speed_limit": 0.814,
+                "prealign": True,
+                "start": {
+                    "x": 0.95 * math.cos(0.5 * i),
+                    "y": 0.95 * math.sin(0.5 * i),
+                    "heading_deg": -60.0 + 25.0 * i,
+                },
+            },
+            sensors={"position_noise_std": 0.002, "heading_noise_std_deg": 0.5, "seed": i},
+        )
+        tasks.append(RunTask(i, parse_scenario(raw)))
+    return tasks
+
+
+def test_mixed_shapes_in_one_call_give_the_rows_of_each_run_alone():
+    tasks = mixed_shape_tasks()
+    assert len({batch.loop_shape(t.scenario) for t in tasks}) == 12
+    rows = run_chunk_tasks(tasks)
+    assert [row["run"] for row in rows] == list(range(12))
+    for task, row in zip(tasks, rows, strict=True):
+        (alone,) = run_chunk_tasks([task])
+        assert differences(alone, row) == [], task.index
+        assert differences(run_task(task), row) == [], task.index
+    assert len({row["final_orbit_error_m"] for row in rows}) == 12
 
 
 def test_a_run_the_engine_cannot_finish_is_redone_by_the_scalar_loop():

@@ -25,14 +25,17 @@ SMALL = scenario_dict(
 )
 
 
-def scalar_contained(scenario, x, y, heading_rad) -> bool:
-    """Whether the scalar loop of ``run`` keeps this start inside the fence (no pre-alignment)."""
+def scalar_contained(scenario, x, y, heading_rad, seed=None) -> bool:
+    """Whether the scalar loop of ``run`` keeps this start inside the fence (no pre-alignment);
+    ``seed``: the sensor's seed (default the scenario's)."""
     from dataclasses import replace
 
     from geofence_mujoco.config.schema import StartSpec
 
     start = StartSpec(x=float(x), y=float(y), heading_deg=float(np.degrees(heading_rad)))
     scenario = replace(scenario, robot=replace(scenario.robot, start=start))
+    if seed is not None:
+        scenario = replace(scenario, sensors=replace(scenario.sensors, seed=int(seed)))
     law = make_law(scenario, robust_setup(scenario))
     plant = UnicyclePlant(x, y, heading_rad, scenario.robot.dimensions.wheel_separation_m)
     loop = run_loop(scenario, law, plant, prealign=False)
@@ -61,7 +64,34 @@ def test_map_writes_its_products_into_a_marked_folder(small_map):
     share = data["contained_share"]
     inside = np.isfinite(share)
     assert inside.sum() == report["starts"] and not inside[0, 0]  # the square's corner is outside
-    assert np.all((share[inside] >= 0.0) & (share[inside] <= 1.0))
+    runs_per_start = 6 * 2
+    counts = share[inside] * runs_per_start
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
+    assert round(counts.sum()) == report["runs_contained"]
+
+
+def test_a_noisy_map_is_what_the_scalar_loop_gives_run_by_run():
+    # A weak barrier and heavy noise: whether a start near the fence stays in depends on the seed.
+    raw = scenario_dict(
+        duration=2.0,
+        controller={"rate_hz": 100, "kappa": 0.0002},
+        sensors={"position_noise_std": 0.02, "heading_noise_std_deg": 3.0, "seed": 3},
+    )
+    scenario = parse_scenario(raw)
+    plan = containment_map.plan_map(scenario, 9, 3, 4)
+    contained, _, failed, aliased = containment_map.map_chunk(plan, 0, plan.n_runs)
+    assert failed == aliased == 0
+    share = containment_map.run_map(plan)["contained_share"]
+    per_start = contained.reshape(-1, plan.headings_rad.size, plan.seeds.size)  # position-major
+    iy, ix = np.nonzero(plan.inside)
+    seed_matters = 0
+    for pos in np.flatnonzero(~per_start.all(axis=(1, 2))):
+        x, y = plan.x_m[ix[pos]], plan.y_m[iy[pos]]
+        runs = [[scalar_contained(scenario, x, y, h, s) for s in plan.seeds] for h in plan.headings_rad]
+        np.testing.assert_array_equal(per_start[pos], runs)
+        assert share[iy[pos], ix[pos]] == np.mean(runs)
+        seed_matters += any(len(set(by_seed)) > 1 for by_seed in runs)
+    assert seed_matters >= 1
 
 
 def test_robust_window_is_inside_the_paper_window(small_map):
