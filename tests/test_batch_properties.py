@@ -176,7 +176,8 @@ def test_arc_is_the_unicycles_for_turns_large_small_and_none():
     dt = 10.0 ** rng.uniform(-3, -1, n)
     omega = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-14, 2, n)
     omega[:20] = 0.0
-    got = maths.arc(x, y, h, np.sin(h), np.cos(h), speed, omega, dt)
+    with np.errstate(divide="ignore", invalid="ignore"):  # omega = 0: the straight line is used
+        got = maths.arc(x, y, h, np.sin(h), np.cos(h), speed, omega, dt)
     small = 0
     for i in range(n):
         wx, wy, wh = arc(

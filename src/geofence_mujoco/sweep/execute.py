@@ -67,7 +67,8 @@ def run_task(task: RunTask) -> dict[str, Any]:
 
 
 def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
-    """Run kinematic tasks that share one loop shape at once (:mod:`geofence_mujoco.sweep.batch`).
+    """Run kinematic tasks at once (:mod:`geofence_mujoco.sweep.batch`), those of one loop shape
+    together.
 
     Returns the rows :func:`run_task` would return, in task order. A task the batch engine
     cannot finish (its pose turned non-finite, its pre-alignment timed out) is run by
