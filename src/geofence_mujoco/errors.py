@@ -8,12 +8,9 @@ terminal.
 from __future__ import annotations
 
 import reprlib
-import signal
 import sys
 import traceback
-from collections.abc import Iterator
-from contextlib import contextmanager
-from typing import TextIO
+from typing import NamedTuple, TextIO
 
 EXIT_OK = 0
 EXIT_BREACH_OR_INFEASIBLE = 1
@@ -137,16 +134,40 @@ class RenderError(GeofenceError, RuntimeError):
     """Rendering or encoding the video failed (a render worker's traceback is in the message)."""
 
 
-def run_exit_code(*, finished: bool, contained: bool) -> int:
-    """The exit code of a run: 3 when the loop stopped early, else 1 for a breach, else 0."""
-    if not finished:
+class InterruptedCommandError(GeofenceError):
+    """A command stopped on Ctrl-C or SIGTERM (exit 130); the message says what was kept."""
+
+
+class Judged(NamedTuple):
+    """What a completed command judged: the runs whose outcome decides its exit code.
+
+    Attributes:
+        n_runs: runs judged [-].
+        n_breached: judged runs that left the fence, or starts found infeasible [-].
+        n_failed: judged runs stopped early by a simulation error [-].
+    """
+
+    n_runs: int
+    n_breached: int = 0
+    n_failed: int = 0
+
+
+def judged_exit_code(judged: Judged) -> int:
+    """The exit code of a completed command: 3 when a judged run failed, else 1 when one breached
+    the fence (or a start is infeasible), else 0. Every command decides its code here."""
+    if judged.n_failed:
         return EXIT_SIMULATION_ERROR
-    return EXIT_OK if contained else EXIT_BREACH_OR_INFEASIBLE
+    return EXIT_BREACH_OR_INFEASIBLE if judged.n_breached else EXIT_OK
+
+
+def run_exit_code(*, finished: bool, contained: bool) -> int:
+    """The exit code of one run: 3 when the loop stopped early, else 1 for a breach, else 0."""
+    return judged_exit_code(Judged(1, n_breached=int(not contained), n_failed=int(not finished)))
 
 
 def exit_code_for(err: BaseException) -> int:
     """The exit code of a command that stopped with ``err`` (see the EXIT_* constants)."""
-    if isinstance(err, KeyboardInterrupt):
+    if isinstance(err, KeyboardInterrupt | InterruptedCommandError):
         return EXIT_INTERRUPTED
     if isinstance(err, ConfigError | ModelError | UsageError):
         return EXIT_INVALID_INPUT
@@ -169,6 +190,8 @@ def report_failure(
     stream = sys.stderr if stream is None else stream
     if isinstance(err, KeyboardInterrupt):
         text = f"interrupted ({err})" if str(err) else "interrupted"
+    elif isinstance(err, InterruptedCommandError):
+        text = f"interrupted: {err}"
     elif isinstance(err, ConfigError | ModelError):
         text = f"error: {source}: {err}" if source else f"error: {err}"
     elif isinstance(err, UsageError):
@@ -189,21 +212,3 @@ def report_failure(
         traceback.print_exception(err, file=stream)
     print(one_line(text), file=stream)
     return exit_code_for(err)
-
-
-def _raise_interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt("SIGTERM")
-
-
-@contextmanager
-def sigterm_interrupts() -> Iterator[None]:
-    """Turn SIGTERM into KeyboardInterrupt inside the block (on the main thread only)."""
-    try:
-        previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)

@@ -9,14 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geofence_mujoco.errors import (
-    EXIT_BREACH_OR_INFEASIBLE,
-    EXIT_OK,
-    EXIT_SIMULATION_ERROR,
-    ConfigError,
-    GeofenceError,
-    one_line,
-)
+from geofence_mujoco.errors import ConfigError, InterruptedCommandError, Judged, judged_exit_code, one_line
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import folder_lock, lock_path, unwritable
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, RunTask
@@ -48,7 +41,7 @@ class SweepOutcome:
     exit_code: int
 
 
-class SweepInterruptedError(GeofenceError):
+class SweepInterruptedError(InterruptedCommandError):
     """The sweep stopped early (Ctrl-C, SIGTERM, or a hook raised); finished rows are saved."""
 
     def __init__(self, saved: int, total: int, out_dir: Path) -> None:
@@ -186,11 +179,17 @@ def _write_report(
 
 
 def exit_code(rows: list[dict[str, Any]]) -> int:
-    """3 if any run failed, else 1 if any breached the fence, else 0."""
-    outcomes = {row["outcome"] for row in rows}
-    if outcomes & set(FAILED_OUTCOMES):
-        return EXIT_SIMULATION_ERROR
-    return EXIT_BREACH_OR_INFEASIBLE if "breach" in outcomes else EXIT_OK
+    """3 if any run failed, else 1 if any breached the fence, else 0 (infeasible samples are
+    not judged: the sweep drew them and did not run them)."""
+    return judged_exit_code(judge(rows))
+
+
+def judge(rows: list[dict[str, Any]]) -> Judged:
+    """The sweep's judged outcome: every saved row that ran."""
+    outcomes = [row["outcome"] for row in rows]
+    failed = sum(outcome in FAILED_OUTCOMES for outcome in outcomes)
+    ran = sum(outcome != "infeasible" for outcome in outcomes)
+    return Judged(ran, n_breached=outcomes.count("breach"), n_failed=failed)
 
 
 def _describe(run: PlannedRun) -> dict[str, Any]:
