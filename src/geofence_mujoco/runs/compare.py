@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
+
+from geofence_mujoco.errors import Judged
 
 from geofence_mujoco.runs.output import (
     atomic_directory,
@@ -21,6 +23,7 @@ from geofence_mujoco.runs.output import (
     video_destination,
 )
 from geofence_mujoco.progress import progress_bar, wants_progress
+from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.runs.runlog import write_json
 from geofence_mujoco.runs.runner import RUN_PRODUCTS, Simulation, simulate, write_run_folder
 from geofence_mujoco.config.schema import Scenario
@@ -32,6 +35,21 @@ COMPARED_KEYS = (
     "contained", "body_contained", "min_fence_margin_m", "final_orbit_error_m", "converged",
     "convergence_time_s", "max_E_over_delta_T", "saturated_fraction", "max_wheel_speed_mps",
 )  # fmt: skip
+
+
+class Comparison(NamedTuple):
+    """A finished comparison: the ``compare.json`` mapping and each variant's summary."""
+
+    report: dict[str, Any]
+    summaries: tuple[RunSummary, ...]
+
+    def judged(self) -> Judged:
+        """Every variant is judged: one that breached or stopped early decides the exit code."""
+        return Judged(
+            len(self.summaries),
+            n_breached=sum(not s.contained for s in self.summaries),
+            n_failed=sum(s.status != "ok" for s in self.summaries),
+        )
 
 
 def variant_label(scenario: Scenario) -> str:
@@ -48,7 +66,7 @@ def run_comparison(
     video: bool = True,
     video_path: Path | None = None,
     progress: bool | None = None,
-) -> dict[str, Any]:
+) -> Comparison:
     """Simulate both scenarios, write both run folders, ``compare.json`` and the video.
 
     ``out_dir`` is checked before anything is simulated and written atomically (see
@@ -56,7 +74,8 @@ def run_comparison(
     scenario's ``video.path`` is relative to ``out_dir``.
 
     Returns:
-        The ``compare.json`` mapping: per variant label, the :data:`COMPARED_KEYS`.
+        The ``compare.json`` mapping (per variant label, the :data:`COMPARED_KEYS`) and the
+        variants' summaries.
     """
     show = wants_progress(progress)
     want_video = video and first.video.enabled
@@ -88,7 +107,7 @@ def run_comparison(
         write_json(staging / COMPARE_FILE, report)
         if want_video and external_video is not None:
             place_file(staged, external_video)
-    return report
+    return Comparison(report, tuple(sim.summary for sim in sims))
 
 
 def variant_labels(first: Scenario, second: Scenario) -> list[str]:
