@@ -1,19 +1,28 @@
 """``geofence-mujoco map SCENARIO.yaml``: the containment map of a scenario's starts (see
-:mod:`geofence_mujoco.sweep.containment_map`)."""
+:mod:`geofence_mujoco.sweep.containment_map`).
+
+Which runs are judged: a map deliberately starts runs at every heading, also outside the
+feasible window, where a breach is what the theory predicts. The exit code judges the runs
+whose start pose ``run`` accepts as feasible (heading inside the window of the scenario's law,
+:func:`geofence_mujoco.core.feasibility.heading_window`): exit 1 when one of them did not stay
+inside the fence, else 0.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
-from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from geofence_mujoco.cli.parsing import OneLineParser, parse_or_exit_code
+from geofence_mujoco.cli import options
+from geofence_mujoco.cli.guard import on_interrupt
 from geofence_mujoco.config.loading import load_scenario
-from geofence_mujoco.errors import EXIT_INTERRUPTED, EXIT_OK, ConfigError, report_failure
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError, Judged, judged_exit_code
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import MAPS_ROOT, check_out_dir
 from geofence_mujoco.sweep import batch
@@ -30,89 +39,118 @@ from geofence_mujoco.sweep.containment_map import (
     window_maps,
     write_map,
 )
-from geofence_mujoco.sweep.executors import CONNECT_TIMEOUT_S, DASK_HINT
-from geofence_mujoco.sweep.interrupts import interruptible
+
+SUMMARY = "feasible window and simulated containment over the fence"
+JUDGED_RULE = (
+    "The exit code judges the runs from feasible start poses only (heading inside the feasible "
+    "window of the scenario's law, as 'run' requires): exit 1 when one of them left the fence or "
+    "stopped being finite, else 0. Runs from infeasible headings are mapped, not judged: their "
+    "breaches are expected."
+)
 
 
-def parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(
-        prog="geofence-mujoco map",
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``map`` subcommand."""
+    parser = sub.add_parser(
+        "map",
+        help=SUMMARY,
         description="Map the feasible heading window and the simulated containment over the fence.",
+        epilog=JUDGED_RULE,
     )
-    parser.add_argument("scenario", type=Path, help="scenario YAML file")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario value, e.g. --set duration=10 (repeatable)")  # fmt: skip
+    options.add_source(parser, "scenario", "scenario YAML file")
+    options.add_set(parser, "duration=10")
     parser.add_argument("--resolution", type=int, default=DEFAULT_RESOLUTION,
                         help=f"grid points per axis (default {DEFAULT_RESOLUTION})")  # fmt: skip
     parser.add_argument("--headings", type=int, default=DEFAULT_HEADINGS,
                         help=f"start headings per position (default {DEFAULT_HEADINGS})")  # fmt: skip
     parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
                         help="noise seeds per heading: sensors.seed, +1, ... (default 1)")  # fmt: skip
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/maps/<name>/)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="run the chunks on this Dask scheduler (tcp://HOST:8786)")  # fmt: skip
-    parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
-    bar = parser.add_mutually_exclusive_group()
-    bar.add_argument("--progress", dest="progress", action="store_const", const=True)
-    bar.add_argument("--no-progress", dest="progress", action="store_const", const=False)
-    return parser
+    options.add_out(parser, "runs/maps/<name>/", as_path=True)
+    options.add_scheduler(parser, "run the chunks in this process")
+    options.add_debug(parser)
+    options.add_progress(parser)
+    parser.set_defaults(handler=map_command)
 
 
-def main(argv: list[str]) -> int:
-    """Entry point of ``geofence-mujoco map``; returns the exit code."""
-    args = parse_or_exit_code(parser(), argv)
-    if isinstance(args, int):
-        return args
-    show = wants_progress(args.progress)
-    client = None
-    with interruptible():
+def main(argv: Sequence[str]) -> int:
+    """``geofence-mujoco map ARGV``: the console script's entry point with ``map`` first."""
+    from geofence_mujoco.cli.main import main as cli_main
+
+    return cli_main(["map", *argv])
+
+
+def map_command(args: argparse.Namespace) -> int:
+    """Plan, simulate and write the map of ``args.source``; the exit code of its judged runs."""
+    with on_interrupt("nothing was written"):
+        scenario, note = kinematic_twin(load_scenario(args.source, args.overrides))
+        remote = args.scheduler is not None
+        plan = plan_map(scenario, args.resolution, args.headings, args.seeds, remote=remote)
+        out_dir = check_out_dir(args.out if args.out is not None else MAPS_ROOT / scenario.name)
+        if note:
+            print(f"note: {note}", file=sys.stderr)
+        client = _connect(args.scheduler) if args.scheduler is not None else None
         try:
-            scenario, note = kinematic_twin(load_scenario(args.scenario, args.overrides))
-            plan = plan_map(
-                scenario, args.resolution, args.headings, args.seeds, remote=args.scheduler is not None
-            )
-            out_dir = check_out_dir(args.out if args.out is not None else MAPS_ROOT / scenario.name)
-            if note:
-                print(f"note: {note}", file=sys.stderr)
-            if args.scheduler is not None:
-                client = _connect(args.scheduler)
-            estimate = estimate_s(plan)
-            print(
-                f"map {scenario.name}: {int(plan.inside.sum())} starts x "
-                f"{plural(args.headings, 'heading')} x "
-                f"{plural(args.seeds, 'seed')} = {plan.n_runs} runs of {scenario.n_control_steps} steps; "
-                f"about {estimate:.0f} s in this process" + (" (on Dask: less)" if client else ""),
-                file=sys.stderr,
-            )
-            start = time.perf_counter()
-            windows = window_maps(plan)
-            bar = _bar(plan.n_runs, show)
-            maps = run_map(plan, client=client, on_chunk=bar.update if bar else None)
-            if bar is not None:
-                bar.close()
-            wall = time.perf_counter() - start
-            extra = _report(plan, maps, windows, wall, note)
-            write_map(plan, maps, windows, out_dir, extra)
-        except KeyboardInterrupt:
-            print("interrupted; nothing was written", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except Exception as err:
-            return report_failure(err, source=str(args.scenario), debug=args.debug)
+            maps, windows, wall_s = _simulate(plan, client, wants_progress(args.progress))
         finally:
             if client is not None:
                 client.close()
-    share = extra["contained_share_overall"]
+        write_map(plan, maps, windows, out_dir, _report(plan, maps, wall_s, note))
+    judged = judge(plan, maps["contained_runs"])
     print(
         f"map {scenario.name}: {maps['n_contained']}/{plan.n_runs} runs contained "
-        f"({100 * share:.2f} %), {maps['n_failed']} failed, {maps['n_rounding_sensitive']} rounding-"
-        f"sensitive (a turn of over {batch.ALIASED_TURN_RAD:g} rad in one hold); paper window up to "
-        f"{np.nanmax(windows[1]):.0f} deg, robust up to {np.nanmax(windows[0]):.0f} deg; "
-        f"{wall:.1f} s -> {out_dir / 'map.png'}"
+        f"({100 * maps['n_contained'] / max(plan.n_runs, 1):.2f} %), {maps['n_failed']} failed, "
+        f"{maps['n_rounding_sensitive']} rounding-sensitive (a turn of over {batch.ALIASED_TURN_RAD:g} "
+        f"rad in one hold); {judged.n_breached}/{judged.n_runs} runs from feasible starts left the "
+        f"fence; paper window up to {np.nanmax(windows[1]):.0f} deg, robust up to "
+        f"{np.nanmax(windows[0]):.0f} deg; {wall_s:.1f} s -> {out_dir / 'map.png'}"
     )
-    return EXIT_OK
+    return judged_exit_code(judged)
 
 
-def _report(plan: MapPlan, maps, windows, wall_s: float, note: str | None) -> dict[str, Any]:
+def feasible_runs(plan: MapPlan) -> np.ndarray:
+    """[start, heading x seed] True for the runs from a start pose the scenario's law accepts
+    (the map's run order: start-major, then heading, then seed)."""
+    iy, ix = np.nonzero(plan.inside)
+    feasible = np.zeros((iy.size, plan.headings_rad.size), dtype=bool)
+    for pos, (row, col) in enumerate(zip(iy, ix, strict=True)):
+        try:
+            window = heading_window(plan.shared.law, float(plan.x_m[col]), float(plan.y_m[row]))
+        except InfeasibleStartError:
+            continue
+        feasible[pos] = [window.contains(float(h)) for h in plan.headings_rad]
+    return np.repeat(feasible, plan.seeds.size, axis=1)
+
+
+def judge(plan: MapPlan, contained_runs: np.ndarray) -> Judged:
+    """The map's judged outcome: its runs from feasible start poses (see :data:`JUDGED_RULE`).
+
+    Args:
+        plan: the map's plan.
+        contained_runs: [start, heading x seed] True where the run stayed inside the fence.
+    """
+    judged = feasible_runs(plan)
+    return Judged(int(judged.sum()), n_breached=int((judged & ~contained_runs).sum()))
+
+
+def _simulate(plan: MapPlan, client, show: bool) -> tuple[dict[str, Any], tuple, float]:
+    """The maps, the window maps and the wall time [s], after announcing the work on stderr."""
+    s = plan.scenario
+    print(
+        f"map {s.name}: {int(plan.inside.sum())} starts x {plural(plan.headings_rad.size, 'heading')} x "
+        f"{plural(plan.seeds.size, 'seed')} = {plan.n_runs} runs of {s.n_control_steps} steps; "
+        f"about {estimate_s(plan):.0f} s in this process" + (" (on Dask: less)" if client else ""),
+        file=sys.stderr,
+    )
+    start = time.perf_counter()
+    windows = window_maps(plan)
+    bar = progress_bar(plan.n_runs, "map", "run", enabled=show, leave=True, smoothing=0.05)
+    maps = run_map(plan, client=client, on_chunk=bar.update if bar else None)
+    if bar is not None:
+        bar.close()
+    return maps, windows, time.perf_counter() - start
+
+
+def _report(plan: MapPlan, maps, wall_s: float, note: str | None) -> dict[str, Any]:
     s = plan.scenario
     return {
         "scenario": s.name,
@@ -136,6 +174,8 @@ def _report(plan: MapPlan, maps, windows, wall_s: float, note: str | None) -> di
 
 
 def _connect(address: str):
+    from geofence_mujoco.sweep.executors import CONNECT_TIMEOUT_S, DASK_HINT
+
     try:
         import distributed
     except ImportError:
@@ -146,7 +186,3 @@ def _connect(address: str):
         return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError, ValueError) as err:
         raise ConfigError("--scheduler", address, f"cannot reach the Dask scheduler ({err})") from None
-
-
-def _bar(total: int, enabled: bool):
-    return progress_bar(total, "map", "run", enabled=enabled, leave=True, smoothing=0.05)

@@ -1,10 +1,12 @@
 """``geofence-mujoco sweep SWEEP.yaml``: plan, validate and run a Monte Carlo sweep.
 
-Exit codes (the table of :mod:`geofence_mujoco.errors`): 0 every run that could start stayed
-inside the fence; 1 the sweep completed but some run breached the fence; 2 invalid input,
-including an output folder that is not a sweep folder or holds unreadable results (one line
-naming the field, no run started); 3 a run diverged or failed; 130 interrupted (finished
-runs are saved: the same command resumes).
+Every run the sweep executes is judged (infeasible samples are drawn but not run): exit 1
+when one breached the fence, 3 when one failed, 130 interrupted (finished runs are saved: the
+same command resumes); 2 invalid input, including an output folder that is not a sweep folder
+or holds unreadable results (one line naming the field, no run started).
+
+The sweep machinery (driver, executors) is imported when the command runs, not when the
+parser is built, so that every other command starts without it (and without matplotlib).
 """
 
 from __future__ import annotations
@@ -12,64 +14,50 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import sys
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from geofence_mujoco.cli.parsing import OneLineParser, parse_or_exit_code
-from geofence_mujoco.errors import (
-    EXIT_INTERRUPTED,
-    EXIT_SIMULATION_ERROR,
-    ConfigError,
-    one_line,
-    report_failure,
-)
+from geofence_mujoco.cli import options
+from geofence_mujoco.cli.guard import on_interrupt
+from geofence_mujoco.errors import EXIT_OK, ConfigError, InterruptedCommandError
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import SWEEPS_ROOT
 from geofence_mujoco.runs.resources import PLAN_ANNOUNCE_S, check_plan_budget, check_workers, describe_need
-from geofence_mujoco.sweep.driver import SweepInterruptedError, report_saved, run_sweep
-from geofence_mujoco.sweep.executors import (
-    DASK_HINT,
-    EXECUTORS,
-    SCHEDULER_EXECUTORS,
-    default_workers,
-    make_executor,
-    resolve_executor,
-)
-from geofence_mujoco.sweep.interrupts import interruptible
-from geofence_mujoco.sweep.plan import plan_sweep
+from geofence_mujoco.sweep.plan import SweepPlan, plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
 from geofence_mujoco.sweep.stats import CONFIDENCE
 from geofence_mujoco.sweep.store import ResultStore
 
+if TYPE_CHECKING:
+    from geofence_mujoco.sweep.driver import SweepOutcome
+    from geofence_mujoco.sweep.executors import Executor
 
-def _parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(
-        prog="geofence-mujoco sweep",
+SUMMARY = "Monte Carlo sweep over starts, noise, speeds, laws"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``sweep`` subcommand."""
+    parser = sub.add_parser(
+        "sweep",
+        help=SUMMARY,
         description="Run a Monte Carlo sweep of scenarios (see sweeps/README.md for the file format).",
+        epilog="Every run the sweep executes is judged: exit 1 when one left the fence, 3 when one "
+        "failed; infeasible samples are counted, not run. Interrupted, the finished runs are saved "
+        "and the same command resumes.",
     )
-    parser.add_argument("sweep", type=Path, help="sweep YAML file")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a sweep-file value, e.g. --set samples=5 or --set set.duration=10 (repeatable)",
-    )
-    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/sweeps/<name>/)")
+    options.add_source(parser, "sweep", "sweep YAML file")
+    options.add_set(parser, "samples=5 or --set set.duration=10")
+    options.add_workers(parser, "one run each")
+    options.add_out(parser, "runs/sweeps/<name>/", as_path=True)
     parser.add_argument(
         "--executor",
-        choices=EXECUTORS,
+        type=executor_kind,
         default="auto",
         help="where runs execute: batch (kinematic runs vectorised in chunks), local (one process per "
         "run), dask, or auto (default: batch when every run is kinematic, else local)",
     )
-    parser.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786 (default: start a local cluster)",
-    )
+    options.add_scheduler(parser, "start a local cluster")
     parser.add_argument("--restart", action="store_true", help="discard earlier results in the output folder")
     parser.add_argument("--check", action="store_true", help="validate and plan only; print the plan")
     parser.add_argument(
@@ -77,73 +65,68 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="write the report of the runs saved so far in the output folder; run nothing",
     )
-    parser.add_argument("--debug", action="store_true", help="print the traceback of an error")
-    bar = parser.add_mutually_exclusive_group()
-    bar.add_argument(
-        "--progress", dest="progress", action="store_const", const=True, help="always show progress"
-    )
-    bar.add_argument(
-        "--no-progress", dest="progress", action="store_const", const=False, help="never show progress"
-    )
-    return parser
+    options.add_debug(parser)
+    options.add_progress(parser)
+    parser.set_defaults(handler=sweep)
 
 
-def main(argv: list[str]) -> int:
-    """Entry point of ``geofence-mujoco sweep``; returns the exit code."""
-    args = parse_or_exit_code(_parser(), argv)
-    if isinstance(args, int):
-        return args
+def executor_kind(value: str) -> str:
+    """``--executor``'s value, one of :data:`geofence_mujoco.sweep.executors.EXECUTORS`."""
+    from geofence_mujoco.sweep.executors import EXECUTORS
+
+    if value not in EXECUTORS:
+        allowed = ", ".join(repr(kind) for kind in EXECUTORS)
+        raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {allowed})")
+    return value
+
+
+def main(argv: Sequence[str]) -> int:
+    """``geofence-mujoco sweep ARGV``: the console script's entry point with ``sweep`` first."""
+    from geofence_mujoco.cli.main import main as cli_main
+
+    return cli_main(["sweep", *argv])
+
+
+def sweep(args: argparse.Namespace) -> int:
+    """Plan the sweep of ``args.source``; print the plan (``--check``) or run it and report."""
+    from geofence_mujoco.sweep.executors import default_workers, make_executor, resolve_executor
+
     show = wants_progress(args.progress)
-    with interruptible():
-        try:
-            workers = default_workers() if args.workers is None else check_workers(args.workers)
-            _check_options(args)
-            spec = load_sweep(args.sweep, args.overrides)
-            _announce_plan(spec.n_runs, spec.samples)
-            plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
-            out_dir = args.out if args.out is not None else SWEEPS_ROOT / spec.name
-            saved = ResultStore(out_dir).check(plan.digest, args.restart)
-            if args.check:
-                print(
-                    f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
-                    f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
-                    f"digest {plan.digest[:16]}"
-                )
-                return 0
-            kind = resolve_executor(
-                args.executor, [run.scenario for run in plan.runs if run.infeasible is None]
-            )
-            executor = make_executor(kind, workers, args.scheduler)
-        except KeyboardInterrupt:
-            print("interrupted before any run started", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except Exception as err:
-            return report_failure(err, source=str(args.sweep), debug=args.debug)
-        try:
-            if args.report_only:
-                outcome = report_saved(plan, out_dir)
-            else:
-                outcome = run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
-        except SweepInterruptedError as err:
-            print(one_line(f"interrupted: {err}; rerun the same command to resume"), file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except KeyboardInterrupt:
+    with on_interrupt("no run started"):
+        workers = default_workers() if args.workers is None else check_workers(args.workers)
+        _check_options(args)
+        spec = load_sweep(args.source, args.overrides)
+        _announce_plan(spec.n_runs, spec.samples)
+        plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
+        out_dir = args.out if args.out is not None else SWEEPS_ROOT / spec.name
+        saved = ResultStore(out_dir).check(plan.digest, args.restart)
+        if args.check:
             print(
-                "interrupted while writing the report; the runs are saved: rerun to resume", file=sys.stderr
+                f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
+                f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
+                f"digest {plan.digest[:16]}"
             )
-            return EXIT_INTERRUPTED
-        except ConfigError as err:
-            return report_failure(err, source=str(args.sweep), debug=args.debug)
-        except Exception as err:
-            if args.debug:
-                report_failure(err, debug=True)
-            message = f"error: the sweep stopped: {type(err).__name__}: {err}; rerun to resume"
-            print(one_line(message), file=sys.stderr)
-            return EXIT_SIMULATION_ERROR
-        finally:
-            executor.close()
+            return EXIT_OK
+        kind = resolve_executor(args.executor, [run.scenario for run in plan.runs if run.infeasible is None])
+        executor = make_executor(kind, workers, args.scheduler)
+    try:
+        outcome = _execute(args, plan, out_dir, executor, show)
+    finally:
+        executor.close()
     print(_verdict(outcome.report, outcome.n_executed, outcome.n_resumed, out_dir))
     return outcome.exit_code
+
+
+def _execute(args, plan: SweepPlan, out_dir: Path, executor: Executor, show: bool) -> SweepOutcome:
+    from geofence_mujoco.sweep.driver import SweepInterruptedError, report_saved, run_sweep
+
+    try:
+        with on_interrupt("while writing the report; the runs are saved: rerun to resume"):
+            if args.report_only:
+                return report_saved(plan, out_dir)
+            return run_sweep(plan, out_dir, executor, restart=args.restart, progress=show)
+    except SweepInterruptedError as err:
+        raise InterruptedCommandError(f"{err}; rerun the same command to resume") from None
 
 
 def _announce_plan(n_runs: int, samples: int) -> None:
@@ -154,6 +137,8 @@ def _announce_plan(n_runs: int, samples: int) -> None:
 
 
 def _check_options(args: argparse.Namespace) -> None:
+    from geofence_mujoco.sweep.executors import DASK_HINT, SCHEDULER_EXECUTORS
+
     if args.scheduler is not None and args.executor not in SCHEDULER_EXECUTORS:
         raise ConfigError("--scheduler", args.scheduler, "only applies with --executor dask or batch")
     dask = args.executor == "dask" or (args.executor == "batch" and args.scheduler is not None)
