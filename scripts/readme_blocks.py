@@ -36,7 +36,7 @@ import tempfile
 import typing
 from pathlib import Path
 
-from geofence_mujoco.cli.main import main as cli_main
+from geofence_mujoco.cli.app import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"

@@ -50,7 +50,7 @@ def test_to_pandas_gives_the_log():
 
 
 def test_check_matches_check_json(capsys):
-    from geofence_mujoco.cli.main import main
+    from geofence_mujoco.cli.app import main
 
     result = gm.check(gm.load_scenario(EXPERIMENT))
     assert main(["check", str(EXPERIMENT), "--json"]) == 0

@@ -71,7 +71,7 @@ def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, caps
 
     import av
 
-    from geofence_mujoco.cli.main import main
+    from geofence_mujoco.cli.app import main
 
     out = tmp_path / "cmp"
     args = [

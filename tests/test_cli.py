@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.runs.runlog import CSV_COLUMNS
 
 CHECK_KEYS = {

@@ -13,7 +13,7 @@ import yaml
 
 from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli import map as map_cli
-from geofence_mujoco.cli.main import main, parser
+from geofence_mujoco.cli.app import main, parser
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import Judged, judged_exit_code

@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.errors import MAX_MESSAGE_CHARS
 
 ALLOWED_CODES = {0, 1, 2, 3}

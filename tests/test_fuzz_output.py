@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from conftest import scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.errors import ConfigError, OutputError
 from geofence_mujoco.runs.compare import compare_products

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError, SimulationError
 from geofence_mujoco.loop.simulation import ClosedLoop, check_start, make_law

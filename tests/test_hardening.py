@@ -16,7 +16,7 @@ import yaml
 
 from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli import sweep as command
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config import yamlio
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.geometry import Circle, GeofenceGeometry

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, scenario_dict
-from geofence_mujoco.cli.main import main as cli_main
+from geofence_mujoco.cli.app import main as cli_main
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.loop.kinematic import UnicyclePlant

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from conftest import SCENARIOS
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import apply_overrides, load_scenario, parse_scenario, read_yaml
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import SimulationError

@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario, parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.wheels import WheelCommand

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS, scenario_dict
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import apply_overrides, parse_scenario, read_yaml
 from geofence_mujoco.loop.simulation import check_start, make_law, run_loop
 from geofence_mujoco.physics.arena import compile_physics

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SCENARIOS
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError
 from geofence_mujoco.loop.simulation import LOG_COLUMNS, ClosedLoop, check_start, make_law, run_loop

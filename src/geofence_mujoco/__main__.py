@@ -2,6 +2,6 @@
 
 import sys
 
-from geofence_mujoco.cli.main import main
+from geofence_mujoco.cli.app import main
 
 sys.exit(main())

@@ -74,7 +74,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def main(argv: Sequence[str]) -> int:
     """``geofence-mujoco map ARGV``: the console script's entry point with ``map`` first."""
-    from geofence_mujoco.cli.main import main as cli_main
+    from geofence_mujoco.cli.app import main as cli_main
 
     return cli_main(["map", *argv])
 

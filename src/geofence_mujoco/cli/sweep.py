@@ -82,7 +82,7 @@ def executor_kind(value: str) -> str:
 
 def main(argv: Sequence[str]) -> int:
     """``geofence-mujoco sweep ARGV``: the console script's entry point with ``sweep`` first."""
-    from geofence_mujoco.cli.main import main as cli_main
+    from geofence_mujoco.cli.app import main as cli_main
 
     return cli_main(["sweep", *argv])
 

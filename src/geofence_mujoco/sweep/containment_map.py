@@ -259,6 +259,7 @@ def run_map(plan: MapPlan, *, client=None, on_chunk=None) -> dict[str, Any]:
     return {
         "contained_share": share,
         "convergence_time_s": median,
+        "contained_runs": contained,
         "n_contained": int(contained.sum()),
         "n_failed": failed,
         "n_rounding_sensitive": sensitive,
