@@ -14,7 +14,10 @@ the fence best is an empirical question:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Literal, NamedTuple, get_args
+
+import numpy as np
 
 from geofence_mujoco.errors import ModelError
 
@@ -42,6 +45,17 @@ def body_twist(v_left_mps: float, v_right_mps: float, separation_m: float) -> tu
     return 0.5 * (v_left_mps + v_right_mps), (v_right_mps - v_left_mps) / separation_m
 
 
+def turn_rate_range_radps(speed_mps, wheel_speed_limit_mps, separation_m):
+    """Largest |omega| both wheels realise while the robot keeps forward speed v [rad/s].
+
+    From eq. ``khepera``, v + (d_w / 2) |omega| <= limit, so |omega| <= 2 (limit - v) / d_w;
+    0 where v >= limit. Takes floats (returns a float) or numpy arrays (broadcast).
+    """
+    headroom = np.maximum(np.subtract(wheel_speed_limit_mps, speed_mps), 0.0)
+    rate = 2.0 * headroom / separation_m
+    return float(rate) if np.ndim(rate) == 0 else rate
+
+
 def saturate(
     speed_mps: float,
     omega_radps: float,
@@ -63,6 +77,26 @@ def saturate(
         speed = math.copysign(min(abs(speed_mps), limit_mps - abs(half)), speed_mps)
         return WheelCommand(speed - half, speed + half, True)
     raise ModelError(f"must be one of {list(SATURATIONS)}", quantity="strategy", value=strategy)
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A differential drive as the controller sees it: wheel separation, per-wheel limit and
+    the saturation strategy that brings an out-of-range command inside the limit."""
+
+    separation_m: float
+    wheel_speed_limit_mps: float
+    saturation: Saturation
+
+    def command(self, speed_mps: float, omega_radps: float) -> WheelCommand:
+        """The saturated wheel command of (v, omega) (:func:`saturate`)."""
+        return saturate(
+            speed_mps, omega_radps, self.separation_m, self.wheel_speed_limit_mps, self.saturation
+        )
+
+    def twist(self, command: WheelCommand) -> tuple[float, float]:
+        """(v [m/s], omega [rad/s]) that ``command`` realises (:func:`body_twist`)."""
+        return body_twist(command.v_left_mps, command.v_right_mps, self.separation_m)
 
 
 def _clip(value: float, limit: float) -> float:

@@ -1,15 +1,15 @@
 """The geofence as a Gymnasium environment: one control step of the closed loop per ``step``.
 
-The environment is the project's closed loop with the law replaced by the agent. It is built
-from the loop's own parts: the plant of :func:`runner.make_plant`, the pose sensor of
-:func:`simulation.make_sensor_model`, the Möbius law of :func:`simulation.make_law` (which
-defines E and delta_T) and the wheel mapping and saturation of :func:`wheels.saturate` with
-``robot.saturation``. One ``step`` holds the action for one control period.
+The environment is the project's closed loop with the controller replaced by the agent. It is
+built from the loop's own parts: the plant of :func:`runner.make_plant`, the pose sensor of
+:func:`assembly.make_sensor`, the Möbius law of :func:`assembly.make_law` (which defines E and
+delta_T) and the wheels of :func:`assembly.make_drive` (the mapping and saturation with
+``robot.saturation``). One ``step`` holds the action for one control period.
 
 Once :meth:`GeofenceEnv.track_law` is called (the shield does), the environment also runs
-the scenario's controller (:func:`simulation.make_controller`: the Möbius law behind the
+the scenario's controller (:func:`assembly.make_controller`: the Möbius law behind the
 robust layer) on every measurement from the next reset on, and tells it what was actually
-sent, exactly as :class:`simulation.ClosedLoop` does. It never acts unless asked:
+sent, exactly as :class:`~geofence_mujoco.loop.closed_loop.ClosedLoop` does. It never acts unless asked:
 :meth:`GeofenceEnv.law_action` is its command for the current measurement, which
 :class:`~geofence_mujoco.envs.GeofenceShield` substitutes. Without it ``step`` costs less.
 
@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -44,17 +45,10 @@ from geofence_mujoco.config.loading import ScenarioSource, parse_scenario, scena
 from geofence_mujoco.config.schema import Scenario, StartSpec
 from geofence_mujoco.core.feasibility import heading_window, wrap_angle
 from geofence_mujoco.core.geometry import Circle
-from geofence_mujoco.core.wheels import WheelCommand, body_twist, saturate
+from geofence_mujoco.core.wheels import WheelCommand, body_twist, turn_rate_range_radps
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.robust import RobustLaw
-from geofence_mujoco.loop.sensing import PoseSensor
-from geofence_mujoco.loop.simulation import (
-    TurnRateLaw,
-    make_controller,
-    make_law,
-    make_sensor_model,
-    robust_setup,
-)
+from geofence_mujoco.loop.assembly import make_controller, make_drive, make_law, make_sensor, robust_setup
+from geofence_mujoco.loop.controller import Command
 from geofence_mujoco.runs.runner import make_plant
 
 DEFAULT_SCENARIO_NAME = "gym_khepera.yaml"
@@ -153,6 +147,8 @@ class GeofenceEnv(gym.Env):
         measured_pose: (x [m], y [m], heading [rad]) of the current measurement.
         encoder_twist: (v [m/s], omega [rad/s]) the wheel encoders report now.
         sent_twist: (v, omega) of the command held over the last control period.
+        sent_twists: (v, omega) of the commands held over the last ``latency_steps`` control
+            periods, oldest first (what moved the robot since the current measurement's pose).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 30}
@@ -183,16 +179,17 @@ class GeofenceEnv(gym.Env):
         self.law = make_law(base, self.setup)
         self.delta_T = self.law.delta_T
         robot = base.robot
-        dims = robot.dimensions
-        self.wheel_separation_m = dims.wheel_separation_m
-        self._limit_mps = dims.wheel_speed_limit_mps
-        self._body_radius_m = dims.body_radius_m
+        self.drive = make_drive(base)
+        self.wheel_separation_m = self.drive.separation_m
+        self._limit_mps = self.drive.wheel_speed_limit_mps
+        self._body_radius_m = robot.dimensions.body_radius_m
         self._speed_mps = robot.speed
-        self._saturation = robot.saturation
         self.dt_s = base.control_period_s
         self.latency_steps = base.sensors.latency_steps
         self.max_episode_steps = base.n_control_steps
-        self.omega_max_radps = 2.0 * (self._limit_mps - self._speed_mps) / self.wheel_separation_m
+        self.omega_max_radps = turn_rate_range_radps(
+            self._speed_mps, self._limit_mps, self.wheel_separation_m
+        )
         geo = base.geometry
         self.fence = Circle(geo.fence.center, geo.fence.radius)
         self._orbit_center = complex(*geo.orbit.center)
@@ -237,12 +234,12 @@ class GeofenceEnv(gym.Env):
             sensors=dataclasses.replace(base.sensors, seed=sensor_seed),
         )
         self._plant = make_plant(self.scenario)
-        self._sensor = PoseSensor(make_sensor_model(self.scenario), self.max_episode_steps + 1)
-        self._controller = make_controller(self.scenario, self.law) if self._tracking else None
-        self._robust = isinstance(self._controller, RobustLaw)
+        self._sensor = make_sensor(self.scenario, self.max_episode_steps + 1)
+        self._controller = make_controller(self.scenario, self.law, self.setup) if self._tracking else None
         self._steps = 0
         self._episode_over = False
         self._twist = (self._speed_mps if self.scenario.physics.start_at_speed else 0.0, 0.0)
+        self._sent_twists = deque([self._twist] * self.latency_steps, maxlen=self.latency_steps)
         pose = self._plant.pose()
         self._trail = [pose[:2]]
         self._last_command = WheelCommand(0.0, 0.0, False)
@@ -310,11 +307,11 @@ class GeofenceEnv(gym.Env):
             speed, omega = self._speed_mps, values[0]
         else:
             speed, omega = body_twist(values[0], values[1], self.wheel_separation_m)
-        return saturate(speed, omega, self.wheel_separation_m, self._limit_mps, self._saturation)
+        return self.drive.command(speed, omega)
 
     def twist_of(self, command: WheelCommand) -> tuple[float, float]:
         """(v [m/s], omega [rad/s]) that a wheel command realises (:func:`wheels.body_twist`)."""
-        return body_twist(command.v_left_mps, command.v_right_mps, self.wheel_separation_m)
+        return self.drive.twist(command)
 
     def check_steppable(self) -> None:
         """Refuse a step before the first ``reset`` or after the episode ended.
@@ -352,8 +349,9 @@ class GeofenceEnv(gym.Env):
     def _send(self, command: WheelCommand) -> None:
         """Apply ``command`` for one control period and tell the controller what was sent."""
         self._twist = self.twist_of(command)
-        if self._robust:
-            self._controller.applied(*self._twist)
+        self._sent_twists.append(self._twist)
+        if self._controller is not None:
+            self._controller.sent(command)
         self._last_command = command
         self._plant.apply(command)
         self._plant.advance(self.dt_s)
@@ -363,11 +361,10 @@ class GeofenceEnv(gym.Env):
         """Measure the true ``pose`` of this step and evaluate the tracked controller on it."""
         x, y, heading = pose
         self.measured_pose = self._sensor.measure(self._steps, x, y, wrap_angle(heading))
-        self.encoder_twist = body_twist(*self._plant.wheel_speeds(), self.wheel_separation_m)
-        if self._robust:
-            self._controller.wheel_speeds(self.encoder_twist[0])
+        encoder_speeds = self._plant.wheel_speeds()
+        self.encoder_twist = body_twist(*encoder_speeds, self.wheel_separation_m)
         if self._controller is not None:
-            self._law_omega = float(self._controller.omega(*self.measured_pose).omega_radps)
+            self._law_command = self._controller.command(self.measured_pose, encoder_speeds)
         self._measured_state = self.law.transformed_state(*self.measured_pose)
 
     def _observation(self) -> np.ndarray:
@@ -406,6 +403,12 @@ class GeofenceEnv(gym.Env):
         """(v [m/s], omega [rad/s]) of the command held over the last control period."""
         return self._twist
 
+    @property
+    def sent_twists(self) -> tuple[tuple[float, float], ...]:
+        """(v [m/s], omega [rad/s]) of the commands held over the last ``latency_steps``
+        control periods, oldest first (those before the episode: its start twist)."""
+        return tuple(self._sent_twists)
+
     def track_law(self) -> None:
         """Run the scenario's controller alongside the agent from the next reset on."""
         self._tracking = True
@@ -423,17 +426,14 @@ class GeofenceEnv(gym.Env):
         """
         if self._controller is None:
             raise gym.error.ResetNeeded("law_action() needs track_law() before reset()")
-        return self.action_for(self._controller, self._law_omega)
+        return self.action_of(self._law_command)
 
-    def action_for(self, controller: TurnRateLaw, omega_radps: float) -> np.ndarray:
-        """A controller's turn rate as an action of this environment's mode: the turn rate
-        itself (``omega``), or the saturated wheel speeds at the controller's forward speed (the
-        robust layer's ramp; ``robot.speed`` otherwise) and that turn rate (``wheels``)."""
+    def action_of(self, command: Command) -> np.ndarray:
+        """A controller's command as an action of this environment's mode: the turn rate it
+        asked for (``omega``), or its saturated wheel speeds (``wheels``)."""
         if self.action_mode == "omega":
-            return np.array([omega_radps], np.float32)
-        speed = controller.speed_command() if isinstance(controller, RobustLaw) else self._speed_mps
-        command = saturate(speed, omega_radps, self.wheel_separation_m, self._limit_mps, self._saturation)
-        return np.array([command.v_left_mps, command.v_right_mps], np.float32)
+            return np.array([command.omega_radps], np.float32)
+        return np.array([command.wheels.v_left_mps, command.wheels.v_right_mps], np.float32)
 
     # --- rendering ----------------------------------------------------------------------
 

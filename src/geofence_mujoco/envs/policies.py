@@ -12,8 +12,7 @@ import math
 
 import numpy as np
 
-from geofence_mujoco.loop.robust import RobustLaw
-from geofence_mujoco.loop.simulation import make_controller
+from geofence_mujoco.loop.assembly import make_controller
 
 
 def _heading(obs: np.ndarray) -> float:
@@ -44,10 +43,9 @@ class MobiusPolicy:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """The controller's action for ``obs``."""
         base = self._env
-        omega = float(self._controller.omega(float(obs[0]), float(obs[1]), _heading(obs)).omega_radps)
-        action = base.action_for(self._controller, omega)
-        if isinstance(self._controller, RobustLaw):
-            self._controller.applied(*base.twist_of(base.command_for(action)))
+        command = self._controller.command((float(obs[0]), float(obs[1]), _heading(obs)), None)
+        action = base.action_of(command)
+        self._controller.sent(base.command_for(action))
         return action
 
 

@@ -15,14 +15,15 @@ drives. Before each step the shield predicts where the policy's proposal would t
   :data:`SAME_SPEED_MPS`), so that the Möbius policy is left alone.
 
 The prediction starts from the measured pose, carries it over the sensor latency along the
-command already sent, then over ``lookahead_steps`` control periods along the candidate's
-command, with the turn rate moving from the encoders' value towards the command at the drive's
-turn-acceleration limit, and then on for the plant's turn lag plus the time to brake that turn
-rate to zero (:func:`simulation.scenario_plant_facts`; an ideal drive on the kinematic backend neither
-ramps nor brakes). |E| depends on the heading as much as on the position, and a spinning robot
-cannot stop at once: a first version that predicted a plain arc of the command, with a plain
-threshold rule, engaged too late against the full-turn adversaries (the fence was breached,
-by up to 1.6 cm, in 2 of 8 development episodes).
+commands sent since (:func:`~geofence_mujoco.loop.kinematic.carry_over_latency`, the robust
+layer's own latency prediction), then over ``lookahead_steps`` control periods along the
+candidate's command, with the turn rate moving from the encoders' value towards the command at
+the drive's turn-acceleration limit, and then on for the plant's turn lag plus the time to
+brake that turn rate to zero (:func:`assembly.scenario_plant_facts`; an ideal drive on the
+kinematic backend neither ramps nor brakes). |E| depends on the heading as much as on the
+position, and a spinning robot cannot stop at once: a plain arc of the command, judged by a
+plain threshold, engages too late against the full-turn adversaries, which then breach the
+fence.
 
 A proposal of the right size with a NaN or infinite value in it (a policy whose numbers blew
 up) is never sent: the shield sends the controller's command instead and counts the step
@@ -38,8 +39,8 @@ import math
 import gymnasium as gym
 
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.loop.kinematic import arc
-from geofence_mujoco.loop.simulation import scenario_plant_facts
+from geofence_mujoco.loop.assembly import scenario_plant_facts
+from geofence_mujoco.loop.kinematic import arc, carry_over_latency
 
 DEFAULT_ENGAGE = 0.7
 """Predicted |E| / delta' from which the shield checks proposals [-]."""
@@ -128,11 +129,8 @@ class GeofenceShield(gym.Wrapper):
         """
         base = self.env.unwrapped
         base.check_steppable()
-        x, y, heading = base.measured_pose
         dt = base.dt_s
-        speed, omega = base.sent_twist
-        if base.latency_steps:
-            x, y, heading = arc(x, y, heading, speed, omega, base.latency_steps * dt)
+        x, y, heading = carry_over_latency(*base.measured_pose, base.sent_twists, dt)
         speed, omega = base.twist_of(base.command_for(action))
         x, y, heading = predict_turn(
             x,

@@ -9,6 +9,7 @@ speeds, so this backend shares the wheel mapping and saturation with the physics
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 
 from geofence_mujoco.core.wheels import WheelCommand, body_twist
 
@@ -60,3 +61,17 @@ def arc(
         y_m + speed_mps * duration_s * math.sin(mid),
         heading_rad + turn,
     )
+
+
+def carry_over_latency(
+    x_m: float, y_m: float, heading_rad: float, sent_twists: Iterable[tuple[float, float]], period_s: float
+) -> tuple[float, float, float]:
+    """Where a pose measured ``len(sent_twists)`` control periods ago has moved since.
+
+    The pose is carried along the arc (:func:`arc`) of each (v [m/s], omega [rad/s]) sent since
+    the measurement, oldest first, each held for ``period_s``: the latency prediction of the
+    robust layer and of the shield.
+    """
+    for speed_mps, omega_radps in sent_twists:
+        x_m, y_m, heading_rad = arc(x_m, y_m, heading_rad, speed_mps, omega_radps, period_s)
+    return x_m, y_m, heading_rad

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.core.feasibility import heading_window, wrap_angle
-from geofence_mujoco.core.wheels import WheelCommand, saturate
+from geofence_mujoco.core.wheels import saturate, turn_rate_range_radps
 from geofence_mujoco.errors import InfeasibleStartError, ModelError
+from geofence_mujoco.loop.controller import Command
 
 TOLERANCE_RAD = math.radians(1.0)
 """Pre-alignment ends when the measured heading is this close to the target [rad]."""
@@ -26,6 +27,12 @@ WHEEL_SHARE = 0.5
 """Share of the wheel-speed limit used while turning in place [-]."""
 TIMEOUT_S = 10.0
 """Longest allowed pre-alignment [s]."""
+
+
+def turn_limit_radps(wheel_speed_limit_mps, separation_m):
+    """The in-place turn's largest |omega| [rad/s]: the wheels' turn-rate range at v = 0 with
+    :data:`WHEEL_SHARE` of the wheel-speed limit. Floats or numpy arrays (broadcast)."""
+    return turn_rate_range_radps(0.0, WHEEL_SHARE * wheel_speed_limit_mps, separation_m)
 
 
 class PrealignTimeoutError(ModelError):
@@ -57,8 +64,8 @@ class PrealignLaw:
         """Time spent turning [s]."""
         return self.steps * self.period_s
 
-    def command(self, x_m: float, y_m: float, heading_rad: float) -> tuple[WheelCommand, float] | None:
-        """The wheel command and turn rate [rad/s] for a measured pose, or None once aligned.
+    def command(self, x_m: float, y_m: float, heading_rad: float) -> Command | None:
+        """The in-place turn's command for a measured pose (never clamped), or None once aligned.
 
         Raises:
             PrealignTimeoutError: still not aligned after :data:`TIMEOUT_S`.
@@ -71,6 +78,8 @@ class PrealignLaw:
         self.steps += 1
         if self.time_s > TIMEOUT_S:
             raise PrealignTimeoutError(f"pre-alignment did not reach the feasible heading in {TIMEOUT_S:g} s")
-        turn_max = 2.0 * WHEEL_SHARE * self.wheel_speed_limit_mps / self.separation_m
+        turn_max = turn_limit_radps(self.wheel_speed_limit_mps, self.separation_m)
         omega = max(-turn_max, min(turn_max, GAIN_PER_S * err))
-        return saturate(0.0, omega, self.separation_m, self.wheel_speed_limit_mps, "clip"), omega
+        return Command(
+            saturate(0.0, omega, self.separation_m, self.wheel_speed_limit_mps, "clip"), omega, False
+        )

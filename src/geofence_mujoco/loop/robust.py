@@ -48,7 +48,9 @@ from typing import NamedTuple
 
 from geofence_mujoco.core.control import LawOutput, MobiusLaw
 from geofence_mujoco.core.feasibility import wrap_angle
-from geofence_mujoco.loop.kinematic import arc
+from geofence_mujoco.core.wheels import Drive, WheelCommand
+from geofence_mujoco.loop.controller import Command, Pose
+from geofence_mujoco.loop.kinematic import arc, carry_over_latency
 
 NOISE_SIGMAS = 3.0
 """Pose noise is bounded by this many standard deviations per axis in the margin [-]."""
@@ -196,21 +198,29 @@ class CourseEstimator:
 
 @dataclass
 class RobustLaw:
-    """The Möbius law behind the robust layer; stateful, one per run.
+    """The Möbius law behind the robust layer, as a :class:`~geofence_mujoco.loop.controller.Controller`;
+    stateful, one per run.
+
+    Each :meth:`command` takes the encoders' forward speed (the ramp starts from it and, with
+    ``speed_feedback``, the law is evaluated at it), feeds the course estimate, predicts the
+    measured pose over the latency, evaluates the law and saturates the command; :meth:`sent`
+    records the body twist actually held, which the prediction and the estimate follow.
 
     Attributes:
         law: the Möbius law with the tightened barrier and the gain cap already set
             (``barrier_radius``, ``max_gain``).
+        drive: the wheels the command is saturated for.
         period_s: control period [s].
         latency_steps: sensor latency [control steps].
         course_compensation: feed the law the estimated course instead of the heading.
         latency_compensation: predict the pose over latency plus half a hold.
-        speed_feedback: evaluate the law at the encoder speed (:meth:`wheel_speeds`).
+        speed_feedback: evaluate the law at the encoder speed.
         ramp_accel_mps2: forward acceleration of the speed ramp [m/s^2]; inf for none.
         prior_tau_slip_s: the plant's identified slip time, where the course estimate starts [s].
     """
 
     law: MobiusLaw
+    drive: Drive
     period_s: float
     latency_steps: int
     course_compensation: bool
@@ -226,20 +236,33 @@ class RobustLaw:
         self._omega_radps = 0.0
         self._measured_speed_mps = self.law.speed_mps
 
-    def wheel_speeds(self, speed_mps: float) -> None:
-        """The forward speed the wheel encoders report before this step's command [m/s].
+    @property
+    def course_tau_slip_s(self) -> float | None:
+        """The course estimate's slip time [s]; None without course compensation."""
+        return self.course.tau_slip_s if self.course_compensation else None
 
-        The speed ramp starts from it, and with ``speed_feedback`` the law is evaluated at it.
-        """
-        self._measured_speed_mps = speed_mps
+    def command(self, measured_pose: Pose, encoder_speeds: tuple[float, float] | None) -> Command:
+        """The saturated command for a measured pose; the caller reports what it sent with :meth:`sent`."""
+        if encoder_speeds is not None:
+            self._measured_speed_mps = 0.5 * (encoder_speeds[0] + encoder_speeds[1])
+        out = self._omega(*measured_pose)
+        omega = float(out.omega_radps)
+        return Command(self.drive.command(self._speed_command(), omega), omega, bool(out.clamped))
 
-    def speed_command(self) -> float:
+    def sent(self, wheels: WheelCommand) -> None:
+        """The wheel command actually held for the coming control period (after saturation)."""
+        speed_mps, omega_radps = self.drive.twist(wheels)
+        self._speed_mps, self._omega_radps = speed_mps, omega_radps
+        self._history.append((speed_mps, omega_radps))
+        self.course.applied(omega_radps)
+
+    def _speed_command(self) -> float:
         """The forward speed to command this step: v, reached along the ramp [m/s]."""
         ramp = self._measured_speed_mps + self.ramp_accel_mps2 * self.period_s
         return min(self.law.speed_mps, ramp)
 
-    def omega(self, x_m: float, y_m: float, heading_rad: float) -> LawOutput:
-        """The turn rate for a measured pose (the loop calls :meth:`applied` afterwards)."""
+    def _omega(self, x_m: float, y_m: float, heading_rad: float) -> LawOutput:
+        """The law's turn rate for a measured pose, with the course and latency compensation."""
         if self.course_compensation:
             self.course.update(x_m, y_m, heading_rad)
         if self.latency_compensation:
@@ -249,17 +272,8 @@ class RobustLaw:
         speed = self._measured_speed_mps if self.speed_feedback else None
         return self.law.omega(x_m, y_m, heading_rad, speed)
 
-    def applied(self, speed_mps: float, omega_radps: float) -> None:
-        """The body twist actually sent for the coming hold (after saturation)."""
-        self._speed_mps, self._omega_radps = speed_mps, omega_radps
-        self._history.append((speed_mps, omega_radps))
-        self.course.applied(omega_radps)
-
     def _predict(self, x_m: float, y_m: float, heading_rad: float) -> tuple[float, float, float]:
         """Carry the pose along the sent commands over the latency, then half a hold."""
         sent = list(self._history)[-self.latency_steps :] if self.latency_steps else []
-        segments = [(v, w, self.period_s) for v, w in sent]
-        segments.append((self._speed_mps, self._omega_radps, 0.5 * self.period_s))
-        for speed, omega, duration in segments:
-            x_m, y_m, heading_rad = arc(x_m, y_m, heading_rad, speed, omega, duration)
-        return x_m, y_m, heading_rad
+        x_m, y_m, heading_rad = carry_over_latency(x_m, y_m, heading_rad, sent, self.period_s)
+        return arc(x_m, y_m, heading_rad, self._speed_mps, self._omega_radps, 0.5 * self.period_s)

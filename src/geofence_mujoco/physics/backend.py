@@ -1,4 +1,4 @@
-"""The MuJoCo backend: the arena of a scenario, with its robot, as a :class:`~simulation.Plant`.
+"""The MuJoCo backend: the arena of a scenario, with its robot, as a :class:`closed_loop.Plant`.
 
 The robot is generated from the scenario's dimensions (``scenario.robot.dimensions``: the
 preset with the explicit ``robot.*`` values put in), so the wheel radius that converts wheel
@@ -28,7 +28,7 @@ import numpy as np
 from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.wheels import WheelCommand
 from geofence_mujoco.errors import SimulationError
-from geofence_mujoco.loop.simulation import start_pose
+from geofence_mujoco.loop.assembly import start_pose
 from geofence_mujoco.physics.arena import ArenaSpec, arena_names, compile_physics
 
 MODEL_CACHE_SIZE = 8

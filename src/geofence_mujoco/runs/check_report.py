@@ -11,7 +11,8 @@ from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.runs.resources import describe_need, estimate_run
 from geofence_mujoco.runs.results import CheckResult
 from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.loop.simulation import ROBUST_PARTS, make_law, robust_setup, start_pose
+from geofence_mujoco.core.wheels import turn_rate_range_radps
+from geofence_mujoco.loop.assembly import ROBUST_PARTS, make_law, robust_setup, start_pose
 
 
 def barrier_time_constant(delta: float, kappa: float, max_gain: float = math.inf) -> float:
@@ -69,9 +70,8 @@ def a_priori(scenario: Scenario) -> CheckResult:
     paper_window = heading_window(law, x, y, law.delta_T)
     barrier_gain = setup.kappa / (law.barrier_delta * law.barrier_delta)
     robot = scenario.robot
-    # Largest |omega| the wheels allow while keeping speed v: v + (d_w / 2)|omega| <= limit.
-    omega_wheel_max = (
-        2.0 * (robot.dimensions.wheel_speed_limit_mps - robot.speed) / robot.dimensions.wheel_separation_m
+    omega_wheel_max = turn_rate_range_radps(
+        robot.speed, robot.dimensions.wheel_speed_limit_mps, robot.dimensions.wheel_separation_m
     )
     estimate = estimate_run(scenario, video=False)
     report: dict[str, Any] = {

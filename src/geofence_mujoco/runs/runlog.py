@@ -23,7 +23,8 @@ from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.progress import progress_bar
 from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.loop.simulation import LOOP_COLUMN_DOCS, PHASE_LAW, LoopResult, start_pose
+from geofence_mujoco.loop.assembly import start_pose
+from geofence_mujoco.loop.closed_loop import LOOP_COLUMN_DOCS, PHASE_LAW, LoopResult
 
 FINAL_WINDOW_SHARE = 0.10
 """final_orbit_error_m is the max |orbit error| over this last share of the run [-]."""

@@ -34,16 +34,8 @@ from geofence_mujoco.runs.runlog import (
     write_json,
 )
 from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.loop.simulation import (
-    LoopResult,
-    Plant,
-    RobustSetup,
-    check_start,
-    make_law,
-    robust_setup,
-    run_loop,
-    start_pose,
-)
+from geofence_mujoco.loop.assembly import RobustSetup, build_loop, check_start, make_law, robust_setup, start_pose
+from geofence_mujoco.loop.closed_loop import LoopResult, Plant
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
 LOG_FILE = "log.csv"
@@ -120,7 +112,7 @@ def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool 
     on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, progress), recorder)
     message = None
     try:
-        loop = run_loop(scenario, law, plant, prealign=prealign, on_step=on_step, setup=setup)
+        loop = build_loop(scenario, plant, law=law, setup=setup, prealign=prealign, on_step=on_step).run()
     except SimulationError as err:
         if err.partial is None or len(err.partial.columns["t"]) == 0:
             raise

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.loop.simulation import PHASE_LAW
+from geofence_mujoco.loop.closed_loop import PHASE_LAW
 
 REFERENCE_HEIGHT_PX = 720
 """Frame height [px] at which the sizes below apply; they scale linearly with the height."""

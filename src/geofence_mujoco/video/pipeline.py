@@ -139,7 +139,7 @@ def plan_frames(
     Raises:
         ValueError: An empty log.
     """
-    from geofence_mujoco.loop.simulation import make_law
+    from geofence_mujoco.loop.assembly import make_law
 
     n_rows = len(cols["t"])
     if n_rows == 0:

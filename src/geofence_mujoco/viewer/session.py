@@ -1,6 +1,6 @@
 """``geofence-mujoco view``: the closed loop live in MuJoCo's interactive (passive) viewer.
 
-The viewer runs :class:`~geofence_mujoco.loop.simulation.ClosedLoop`, the loop of ``run``
+The viewer runs :class:`~geofence_mujoco.loop.closed_loop.ClosedLoop`, the loop of ``run``
 (law, wheel mapping, saturation, noise, robust layer), one control period at a time on the
 physics backend, paced to real time times the speed factor. The fence and the orbit (the
 video's colours; not part of the physics model) and the trail go into the viewer's
@@ -231,7 +231,7 @@ class ViewSession:
         """
         import mujoco
 
-        from geofence_mujoco.loop.simulation import ClosedLoop, check_start, make_law, robust_setup
+        from geofence_mujoco.loop.assembly import build_loop, check_start, make_law, robust_setup
         from geofence_mujoco.physics.backend import PhysicsPlant
 
         scenario = self.scenarios[law]
@@ -246,8 +246,8 @@ class ViewSession:
             plant.data = self.data
         self.law_name, self.setup, self.law, self.plant = law, setup, law_obj, plant
         self._body = self.model.body(plant.names.robot_body).id
-        self.loop = ClosedLoop(
-            scenario, law_obj, plant, prealign=prealign, on_step=self._apply_push, setup=setup
+        self.loop = build_loop(
+            scenario, plant, law=law_obj, setup=setup, prealign=prealign, on_step=self._apply_push
         )
         self.error: str | None = None
         """What stopped the loop (a simulation error), shown in the overlay."""
@@ -290,7 +290,7 @@ class ViewSession:
 
     def step(self, count: int) -> None:
         """Advance up to ``count`` control steps; an error stops the loop and is kept."""
-        from geofence_mujoco.loop.simulation import LoopResult
+        from geofence_mujoco.loop.closed_loop import LoopResult
         from geofence_mujoco.runs.runlog import derive_columns
 
         row = None

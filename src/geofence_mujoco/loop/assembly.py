@@ -1,0 +1,372 @@
+"""The closed loop's parts built from a :class:`~geofence_mujoco.config.schema.Scenario`.
+
+:class:`~geofence_mujoco.loop.closed_loop.ClosedLoop` takes its parts ready-made; this module
+makes them the way ``run`` does: the robust layer resolved to numbers (:func:`robust_setup`),
+the Möbius law (:func:`make_law`, which defines E and delta_T for every law), the controller
+(:func:`make_controller`), the pose sensor (:func:`make_sensor`), the start check and the
+pre-alignment (:func:`check_start`, :func:`make_prealign`), and the loop from them
+(:func:`build_loop`). The plant is the caller's (``runs.runner.make_plant``): the physics
+backend sits a layer above this one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+from geofence_mujoco.config.fields import AUTO
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.core.baseline import BaselineLaw
+from geofence_mujoco.core.control import MobiusLaw
+from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.core.geometry import Circle
+from geofence_mujoco.core.wheels import Drive, turn_rate_range_radps
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError
+from geofence_mujoco.loop.closed_loop import ClosedLoop, Plant
+from geofence_mujoco.loop.controller import Controller, LawController
+from geofence_mujoco.loop.prealign import PrealignLaw
+from geofence_mujoco.loop.robust import (
+    RAMP_ACCEL_SHARE,
+    MarginTerms,
+    RobustLaw,
+    auto_kappa,
+    hold_gain_limit,
+    sampled_margin,
+)
+from geofence_mujoco.loop.sensing import PoseSensor, SensorModel
+from geofence_mujoco.robots.plant_facts import PlantFacts, plant_facts
+
+ROBUST_PARTS = (
+    "gain_cap",
+    "course_compensation",
+    "speed_feedback",
+    "speed_ramp",
+    "latency_compensation",
+    "sampled_margin",
+)
+"""The parts of the robust layer (module ``robust``), as named in the scenario and the summary."""
+
+MIN_ROBUST_SHARE = 0.2
+"""The robust barrier delta' must keep at least this share of delta_T [-]."""
+
+
+class RobustSetup(NamedTuple):
+    """What the robust layer of a scenario does, resolved to numbers (``summary.robust``)."""
+
+    enabled: bool
+    parts: dict[str, bool]
+    """Each of :data:`ROBUST_PARTS`: on or off."""
+    kappa: float
+    kappa_auto: bool
+    max_gain_per_s: float
+    """The barrier gain cap in force [1/s] (inf when the cap is off)."""
+    plant_gain_limit_per_s: float
+    """The heading-loop gain the plant and the hold follow calmly [1/s]."""
+    delta_T: float  # noqa: N815
+    delta_robust: float
+    """The barrier delta' = delta_T - margin.total the law and the feasible set use."""
+    margin: MarginTerms | None
+
+    def to_dict(self) -> dict:
+        """Plain data for ``summary.json`` and ``check --json``."""
+        return {
+            "enabled": self.enabled,
+            **self.parts,
+            "kappa": self.kappa,
+            "kappa_auto": self.kappa_auto,
+            "max_gain_per_s": self.max_gain_per_s,
+            "plant_gain_limit_per_s": self.plant_gain_limit_per_s,
+            "delta_T": self.delta_T,
+            "delta_robust": self.delta_robust,
+            "margin": self.margin._asdict() if self.margin is not None else None,
+        }
+
+
+def scenario_plant_facts(scenario: Scenario) -> PlantFacts:
+    """The plant facts of a scenario's backend and robot (:func:`plants.plant_facts`)."""
+    robot = scenario.robot
+    return plant_facts(scenario.backend, robot.dimensions.wheel_separation_m, preset=robot.preset)
+
+
+def ramp_accel_mps2(facts: PlantFacts, parts: dict[str, bool]) -> float:
+    """The speed ramp's acceleration [m/s^2]: half the drive's limit, inf without the ramp."""
+    return RAMP_ACCEL_SHARE * facts.accel_max_mps2 if parts["speed_ramp"] else math.inf
+
+
+def robust_parts(scenario: Scenario) -> dict[str, bool]:
+    """Each of :data:`ROBUST_PARTS`: whether it runs in ``scenario`` (the layer on, the Möbius
+    law, the part on).
+
+    Course compensation runs only on a plant that slips (a non-zero identified slip time,
+    :attr:`~geofence_mujoco.robots.plant_facts.PlantFacts.slip_time_s`). The ideal unicycle has none;
+    there the estimator only fitted transients, and with the kinematic gain cap (40 1/s at
+    100 Hz) its estimate made a start at 0.96 delta' chatter to |E| = 1.012 delta_T (0.92 with
+    the estimator off; README "The robust layer").
+    """
+    spec = scenario.controller.robust
+    enabled = spec.enabled and scenario.controller.law == "mobius"
+    parts = {name: enabled and getattr(spec, name) for name in ROBUST_PARTS}
+    if parts["course_compensation"]:
+        parts["course_compensation"] = scenario_plant_facts(scenario).slip_time_s != 0.0
+    return parts
+
+
+def robust_setup(scenario: Scenario) -> RobustSetup:
+    """Resolve ``controller.robust`` and ``controller.kappa`` of a scenario to numbers.
+
+    Raises:
+        ConfigError: the margin leaves no barrier (noise too large for this fence).
+    """
+    ctrl = scenario.controller
+    spec = ctrl.robust
+    law = _geometry_law(scenario, kappa=1.0)
+    facts = scenario_plant_facts(scenario)
+    plant_limit = min(
+        facts.max_heading_gain_per_s,
+        hold_gain_limit(scenario.control_period_s, scenario.sensors.latency_steps),
+    )
+    max_gain = plant_limit if spec.max_gain == AUTO else float(spec.max_gain)
+    parts = robust_parts(scenario)
+    margin = None
+    delta = law.delta_T
+    if parts["sampled_margin"]:
+        margin = _margin(scenario, law, facts, plant_limit, max_gain, parts)
+        delta = law.delta_T - margin.total
+        _check_barrier_left(scenario, law, margin, delta)
+    kappa_auto = ctrl.kappa == AUTO
+    # Without auto, the barrier gain at the orbit, kappa / delta^2, is the same with or without
+    # the margin: the margin moves where the barrier blows up, not how stiff the loop is (or how
+    # much noise it passes) near the orbit.
+    kappa = auto_kappa(max_gain, delta) if kappa_auto else float(ctrl.kappa) * (delta / law.delta_T) ** 2
+    return RobustSetup(
+        spec.enabled and ctrl.law == "mobius",
+        parts,
+        kappa,
+        kappa_auto,
+        max_gain if parts["gain_cap"] else math.inf,
+        plant_limit,
+        law.delta_T,
+        delta,
+        margin,
+    )
+
+
+def _margin(
+    scenario: Scenario,
+    law: MobiusLaw,
+    facts: PlantFacts,
+    plant_limit: float,
+    max_gain: float,
+    parts: dict[str, bool],
+) -> MarginTerms:
+    """The sampled-data margin of a scenario (:func:`~geofence_mujoco.loop.robust.sampled_margin`)."""
+    robot, sensors = scenario.robot, scenario.sensors
+    hold_s = scenario.control_period_s
+    turn_max = turn_rate_range_radps(
+        robot.speed, robot.dimensions.wheel_speed_limit_mps, robot.dimensions.wheel_separation_m
+    )
+    turn_accel = min(facts.turn_accel_max_radps2, plant_limit * turn_max)
+    if not math.isfinite(turn_accel):
+        turn_accel = plant_limit * 2.0 * robot.speed / scenario.geometry.orbit.radius
+    return sampled_margin(
+        law,
+        position_noise_std_m=sensors.position_noise_std,
+        heading_noise_std_rad=math.radians(sensors.heading_noise_std_deg),
+        hold_s=hold_s,
+        lag_s=facts.lag_s,
+        turn_accel_max_radps2=turn_accel,
+        latency_s=sensors.latency_steps * hold_s,
+        latency_compensated=parts["latency_compensation"],
+        turn_rate_max_radps=turn_max,
+        max_gain_per_s=max_gain if parts["gain_cap"] else math.inf,
+    )
+
+
+def _check_barrier_left(scenario: Scenario, law: MobiusLaw, margin: MarginTerms, delta: float) -> None:
+    """Refuse a margin that leaves less than :data:`MIN_ROBUST_SHARE` of delta_T."""
+    if not delta <= MIN_ROBUST_SHARE * law.delta_T:
+        return
+    sensors = scenario.sensors
+    raise ConfigError(
+        "sensors",
+        {
+            "position_noise_std": sensors.position_noise_std,
+            "heading_noise_std_deg": sensors.heading_noise_std_deg,
+        },
+        f"leave a barrier of {delta:.3g} < {MIN_ROBUST_SHARE:g} delta_T = "
+        f"{MIN_ROBUST_SHARE * law.delta_T:.3g} after the sampled-data margin "
+        f"({margin.total:.3g}); lower the noise or set controller.robust.sampled_margin: false",
+    )
+
+
+def make_law(scenario: Scenario, setup: RobustSetup | None = None) -> MobiusLaw:
+    """The Möbius law of a scenario: its geometry with the fence shrunk by ``fence_margin``,
+    and, with the robust layer, the tightened barrier delta' and the gain cap."""
+    setup = setup or robust_setup(scenario)
+    return dataclasses.replace(
+        _geometry_law(scenario, setup.kappa),
+        barrier_radius=setup.delta_robust if setup.parts["sampled_margin"] else None,
+        max_gain=setup.max_gain_per_s,
+    )
+
+
+def _geometry_law(scenario: Scenario, kappa: float) -> MobiusLaw:
+    """The paper's law for the scenario's geometry, speed and direction."""
+    geo = scenario.geometry
+    geometry = scenario.law_geometry
+    return MobiusLaw(
+        geometry=geometry,
+        speed_mps=scenario.robot.speed,
+        kappa=kappa,
+        direction=geo.orbit.direction,
+        barrier_floor=scenario.controller.barrier_floor,
+    )
+
+
+def make_drive(scenario: Scenario) -> Drive:
+    """The robot's wheels as the controller saturates for them (``robot.saturation``)."""
+    robot = scenario.robot
+    dims = robot.dimensions
+    return Drive(dims.wheel_separation_m, dims.wheel_speed_limit_mps, robot.saturation)
+
+
+def make_controller(scenario: Scenario, law: MobiusLaw, setup: RobustSetup | None = None) -> Controller:
+    """The controller that drives the robot: the Möbius ``law`` itself, the Möbius law behind
+    :class:`~geofence_mujoco.loop.robust.RobustLaw` (the robust layer on), or the baseline.
+
+    The Möbius law is built for every scenario (``law``): it defines delta_T and |E|, which
+    are logged and judged for the baseline too.
+    """
+    drive = make_drive(scenario)
+    if scenario.controller.law != "mobius":
+        geo = scenario.geometry
+        baseline = BaselineLaw(
+            orbit=Circle(geo.orbit.center, geo.orbit.radius),
+            speed_mps=scenario.robot.speed,
+            gain_per_m=scenario.controller.baseline_gain,
+            direction=geo.orbit.direction,
+        )
+        return LawController(baseline, drive)
+    setup = setup or robust_setup(scenario)
+    if not setup.enabled:
+        return LawController(law, drive)
+    parts = setup.parts
+    facts = scenario_plant_facts(scenario)
+    return RobustLaw(
+        law,
+        drive,
+        scenario.control_period_s,
+        scenario.sensors.latency_steps,
+        course_compensation=parts["course_compensation"],
+        latency_compensation=parts["latency_compensation"],
+        speed_feedback=parts["speed_feedback"],
+        ramp_accel_mps2=ramp_accel_mps2(facts, parts),
+        prior_tau_slip_s=facts.slip_time_s,
+    )
+
+
+def make_sensor_model(scenario: Scenario) -> SensorModel:
+    """The pose sensor of a scenario."""
+    s = scenario.sensors
+    return SensorModel(
+        position_noise_std_m=s.position_noise_std,
+        heading_noise_std_rad=math.radians(s.heading_noise_std_deg),
+        latency_steps=s.latency_steps,
+        seed=s.seed,
+    )
+
+
+def start_pose(scenario: Scenario) -> tuple[float, float, float]:
+    """(x [m], y [m], heading [rad]) of the scenario's start."""
+    start = scenario.robot.start
+    return start.x, start.y, math.radians(start.heading_deg)
+
+
+def check_start(scenario: Scenario, law: MobiusLaw) -> bool:
+    """Whether the loop must pre-align; raises InfeasibleStartError if it cannot start.
+
+    Returns:
+        True if the start heading is infeasible and ``robot.prealign`` is on; always False
+        for the baseline law, which has no feasible set.
+    """
+    if scenario.controller.law != "mobius":
+        return False
+    x, y, heading = start_pose(scenario)
+    window = heading_window(law, x, y)
+    if window.contains(heading):
+        return False
+    if not window.intervals_rad:
+        raise InfeasibleStartError(
+            f"robot.start ({x:g}, {y:g}) has no feasible heading: the smallest |E| there is "
+            f"{window.min_error_abs:.4g} >= {_delta_name(law)} = {law.barrier_delta:.4g}; move the "
+            "start towards the orbit"
+        )
+    if scenario.robot.prealign:
+        return True
+    intervals = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in window.intervals_deg())
+    raise InfeasibleStartError(
+        f"robot.start.heading_deg = {scenario.robot.start.heading_deg:g} is infeasible "
+        f"(|E(0)| >= {_delta_name(law)} = {law.barrier_delta:.4g}); feasible headings at this position: "
+        f"{intervals} deg (best {math.degrees(window.best_heading_rad):.2f}); pick one or set "
+        "robot.prealign: true"
+    )
+
+
+def _delta_name(law: MobiusLaw) -> str:
+    return "delta_T" if law.barrier_radius is None else "the robust barrier delta'"
+
+
+def make_sensor(scenario: Scenario, n_steps: int | None = None) -> PoseSensor:
+    """The pose sensor of a scenario, with noise for ``n_steps`` steps (default its duration)."""
+    return PoseSensor(make_sensor_model(scenario), scenario.n_control_steps if n_steps is None else n_steps)
+
+
+def make_prealign(scenario: Scenario, law: MobiusLaw) -> PrealignLaw:
+    """The in-place turn of a scenario, aimed first at the start's best heading."""
+    dims = scenario.robot.dimensions
+    return PrealignLaw(
+        law,
+        dims.wheel_separation_m,
+        dims.wheel_speed_limit_mps,
+        scenario.control_period_s,
+        heading_window(law, *start_pose(scenario)[:2]).best_heading_rad,
+    )
+
+
+def build_loop(
+    scenario: Scenario,
+    plant: Plant,
+    *,
+    law: MobiusLaw | None = None,
+    setup: RobustSetup | None = None,
+    prealign: bool | None = None,
+    on_step: Callable[[int, float], None] | None = None,
+) -> ClosedLoop:
+    """The closed loop of ``scenario`` on ``plant``, with every other part made as ``run`` makes it.
+
+    Args:
+        scenario: validated scenario.
+        plant: the backend, already at the start pose.
+        law: the Möbius law (default :func:`make_law`); a test may pass a modified one.
+        setup: the scenario's :func:`robust_setup`, if the caller has it already.
+        prealign: turn in place first (default :func:`check_start`).
+        on_step: see :class:`~geofence_mujoco.loop.closed_loop.ClosedLoop`.
+
+    Raises:
+        InfeasibleStartError: ``prealign`` not given and the start cannot be driven from.
+    """
+    setup = setup or robust_setup(scenario)
+    law = law or make_law(scenario, setup)
+    if prealign is None:
+        prealign = check_start(scenario, law)
+    return ClosedLoop(
+        plant,
+        make_sensor(scenario),
+        make_controller(scenario, law, setup),
+        n_steps=scenario.n_control_steps,
+        dt_s=scenario.control_period_s,
+        prealign=make_prealign(scenario, law) if prealign else None,
+        on_step=on_step,
+    )
