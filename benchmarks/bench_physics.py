@@ -23,7 +23,7 @@ import mujoco
 
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.core.wheels import WheelCommand
-from geofence_mujoco.loop.simulation import check_start, make_law, robust_setup, run_loop
+from geofence_mujoco.loop.assembly import build_loop, check_start, make_law, robust_setup
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.provenance import versions
 from geofence_mujoco.runs.runlog import write_csv
@@ -60,7 +60,7 @@ def full_run(scenario, out_dir: Path) -> float:
     setup = robust_setup(scenario)
     law = make_law(scenario, setup)
     plant = PhysicsPlant(scenario)
-    loop = run_loop(scenario, law, plant, prealign=check_start(scenario, law), setup=setup)
+    loop = build_loop(scenario, plant, law=law, setup=setup, prealign=check_start(scenario, law)).run()
     sim = finish_simulation(scenario, law, setup, loop, plant.warnings, None)
     write_csv(out_dir / "log.csv", sim.cols)
     return time.perf_counter() - start

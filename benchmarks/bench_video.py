@@ -46,7 +46,7 @@ TARGET_PARALLEL = 0.65
 def simulate(args: argparse.Namespace):
     """Run the physics scenario once; return (scenario, log columns, recorded qpos)."""
     from geofence_mujoco.config.loading import apply_overrides, parse_scenario, read_yaml
-    from geofence_mujoco.loop.simulation import check_start, make_law, run_loop
+    from geofence_mujoco.loop.assembly import build_loop, check_start, make_law
     from geofence_mujoco.runs.runlog import derive_columns
     from geofence_mujoco.runs.runner import make_plant
     from geofence_mujoco.video.frames import QposRecorder, frame_rows
@@ -64,7 +64,7 @@ def simulate(args: argparse.Namespace):
     plant = make_plant(scenario)
     rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
     recorder = QposRecorder(plant, rows)
-    loop = run_loop(scenario, law, plant, prealign=prealign, on_step=recorder)
+    loop = build_loop(scenario, plant, law=law, prealign=prealign, on_step=recorder).run()
     return scenario, derive_columns(scenario, law, loop), recorder.frames()
 
 

@@ -35,8 +35,8 @@ import numpy as np
 
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.core.wheels import body_twist
+from geofence_mujoco.loop.assembly import ROBUST_PARTS, build_loop, check_start, make_law, start_pose
 from geofence_mujoco.loop.kinematic import UnicyclePlant, arc
-from geofence_mujoco.loop.simulation import ROBUST_PARTS, check_start, make_law, run_loop, start_pose
 from geofence_mujoco.physics.arena import ARENA_NAMES
 from geofence_mujoco.physics.backend import PhysicsPlant
 from geofence_mujoco.provenance import versions
@@ -135,7 +135,7 @@ def run_one(variant: str, kappa: float, speed: float, duration: float) -> dict:
     check_start(scenario, law)
     plant, saved = plant_for(variant, scenario)
     try:
-        cols = run_loop(scenario, law, plant, prealign=False).columns
+        cols = build_loop(scenario, plant, law=law, prealign=False).run().columns
     finally:
         if saved is not None:
             m = plant.model

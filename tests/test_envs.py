@@ -27,7 +27,7 @@ from geofence_mujoco.envs import (
     TowardFencePolicy,
 )
 from geofence_mujoco.envs.evaluate import run_episode
-from geofence_mujoco.envs.geofence_env import default_scenario_path, resolve_scenario
+from geofence_mujoco.envs.geofence_env import ACTION_MODES, default_scenario_path, resolve_scenario
 from geofence_mujoco.envs.shield import predict_turn
 from geofence_mujoco.errors import ConfigError
 from geofence_mujoco.loop.kinematic import arc
@@ -258,11 +258,32 @@ def test_the_robust_law_keeps_the_barrier_from_the_worst_start_of_the_evidence()
     assert stats.cost == 0 and stats.max_E_over_delta_T < 1.0, stats
 
 
-def test_the_mobius_policy_alone_keeps_the_fence_in_both_action_modes():
-    for action in ("omega", "wheels"):
-        env = GeofenceEnv(short(10.0), action=action)
-        stats = run_episode(env, MobiusPolicy(env), 2)
-        assert stats.cost == 0 and stats.steps == 1000 and stats.episode_return > -0.5 * 1000
+def _rewards_and_costs(env, policy, seed: int) -> tuple[np.ndarray, float]:
+    """(every step's reward, the episode's summed cost) of ``policy`` from ``seed``."""
+    obs, _ = env.reset(seed=seed)
+    policy.reset(seed=seed)
+    rewards, cost, done = [], 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        rewards.append(reward)
+        cost += info["cost"]
+        done = terminated or truncated
+    return np.array(rewards), cost
+
+
+def test_the_mobius_policy_keeps_the_fence_and_earns_the_orbit_reward_in_both_action_modes():
+    """Once on the orbit the reward is about -(measured orbit error): about 1 cm of residual and
+    noise. Driving straight out of the fence instead costs metres per step."""
+    last_2_s = 200
+    envs = {
+        action: GeofenceEnv(short(10.0), action=action, terminate_on_exit=False) for action in ACTION_MODES
+    }
+    for env in envs.values():
+        rewards, cost = _rewards_and_costs(env, MobiusPolicy(env), 2)
+        assert cost == 0 and len(rewards) == 1000
+        assert -0.02 < rewards[-last_2_s:].mean() < 0.0
+    rewards, cost = _rewards_and_costs(envs["omega"], StraightPolicy(envs["omega"]), 2)
+    assert cost > 0 and rewards[-last_2_s:].mean() < -1.0
 
 
 def test_rgb_array_frames_show_the_growing_trail_and_the_hud():

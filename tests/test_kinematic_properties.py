@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 from conftest import scenario_dict
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.loop.simulation import make_law
-from geofence_mujoco.runs.runner import run_scenario
+from geofence_mujoco.loop.assembly import make_law
+from geofence_mujoco.runs.runner import run_scenario, simulate
 
 BARRIER_TIME_CONSTANT_S = 5.0
 
@@ -84,25 +84,15 @@ def test_paper_run_converges_to_v_over_r_and_lyapunov_decreases():
 @pytest.mark.parametrize("root", ["small", "large"])
 def test_barrier_never_increases_on_the_ideal_unicycle(root):
     """S(t) is non-increasing (eq. Lyapunov_function_derivative_new) up to sampling error."""
-    from geofence_mujoco.loop.simulation import check_start, run_loop
-    from geofence_mujoco.runs.runlog import derive_columns
-    from geofence_mujoco.runs.runner import make_plant
-
     scenario = parse_scenario(scenario_dict(controller={"root": root, "rate_hz": 2000}, duration=15.0))
-    law = make_law(scenario)
-    loop = run_loop(scenario, law, make_plant(scenario), prealign=check_start(scenario, law))
-    cols = derive_columns(scenario, law, loop)
-    barrier = law.barrier(cols["E_abs"])
+    sim = simulate(scenario)
+    barrier = sim.law.barrier(sim.cols["E_abs"])
     assert np.max(np.diff(barrier)) < 1e-6
     assert barrier[-1] < 0.1 * barrier[0]
 
 
 def test_clockwise_scenario_is_the_mirror_image_of_its_counter_clockwise_twin():
     """Reflect y -> -y: the fence (centred on the x axis) maps to itself, ccw becomes cw."""
-    from geofence_mujoco.loop.simulation import check_start, run_loop
-    from geofence_mujoco.runs.runlog import derive_columns
-    from geofence_mujoco.runs.runner import make_plant
-
     tracks = []
     for direction, sign in (("ccw", 1.0), ("cw", -1.0)):
         data = scenario_dict(
@@ -110,10 +100,7 @@ def test_clockwise_scenario_is_the_mirror_image_of_its_counter_clockwise_twin():
             geometry={"orbit": {"direction": direction}},
             robot={"start": {"x": -0.9, "y": sign * -0.6653, "heading_deg": sign * -60.0}},
         )
-        scenario = parse_scenario(data)
-        law = make_law(scenario)
-        loop = run_loop(scenario, law, make_plant(scenario), prealign=check_start(scenario, law))
-        tracks.append(derive_columns(scenario, law, loop))
+        tracks.append(simulate(parse_scenario(data)).cols)
     ccw, cw = tracks
     np.testing.assert_allclose(cw["x"], ccw["x"], atol=1e-9)
     np.testing.assert_allclose(cw["y"], -ccw["y"], atol=1e-9)

@@ -13,7 +13,7 @@ from geofence_mujoco.cli.main import main
 from geofence_mujoco.config.loading import apply_overrides, load_scenario, parse_scenario, read_yaml
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import SimulationError
-from geofence_mujoco.loop.simulation import make_law
+from geofence_mujoco.loop.assembly import make_law
 from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.runs.runner import run_scenario
 
@@ -134,18 +134,14 @@ def test_kinematic_and_physics_agree_on_the_noise_free_experiment():
     Stated tolerance: every physics sample lies within 0.12 m of the kinematic path, the
     last-10-s orbit errors differ by under 4 cm and the steady turn rates by under 3 %.
     """
-    from geofence_mujoco.loop.simulation import check_start, run_loop
-    from geofence_mujoco.runs.runlog import derive_columns
-    from geofence_mujoco.runs.runner import make_plant
+    from geofence_mujoco.runs.runner import simulate
 
     cols = {}
     for backend in ("kinematic", "physics"):
         scenario = load_scenario(
             SCENARIOS / "khepera_experiment.yaml", [f"backend={backend}", "physics.start_at_speed=true"]
         )
-        law = make_law(scenario)
-        loop = run_loop(scenario, law, make_plant(scenario), prealign=check_start(scenario, law))
-        cols[backend] = derive_columns(scenario, law, loop)
+        cols[backend] = simulate(scenario).cols
     kin, phy = (cols[b]["x"] + 1j * cols[b]["y"] for b in ("kinematic", "physics"))
     path_gap = np.abs(phy[:, None] - kin[None, ::4]).min(axis=1)
     assert path_gap.max() < 0.12, path_gap.max()

@@ -22,11 +22,11 @@ from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli.main import main
 from geofence_mujoco.config.loading import load_scenario, parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.core.wheels import WheelCommand
+from geofence_mujoco.core.wheels import WheelCommand, turn_rate_range_radps
 from geofence_mujoco.errors import InfeasibleStartError
+from geofence_mujoco.loop.assembly import build_loop, check_start, make_law, robust_setup
 from geofence_mujoco.loop.kinematic import UnicyclePlant
 from geofence_mujoco.loop.robust import CourseEstimator, sampled_margin
-from geofence_mujoco.loop.simulation import check_start, make_law, robust_setup, run_loop
 from geofence_mujoco.robots.plant_facts import KHEPERA_MAX_HEADING_GAIN_PER_S
 from geofence_mujoco.runs.runner import run_scenario
 
@@ -191,19 +191,17 @@ def test_sampled_margin_keeps_the_true_error_below_delta_T_with_hold_and_lag(
     law = make_law(scenario)
     lag_s = 1e-3 * lag_ms
     setup = robust_setup(scenario)
+    turn_max = turn_rate_range_radps(0.5, 0.814, scenario.robot.dimensions.wheel_separation_m)
     margin = sampled_margin(
         law,
         position_noise_std_m=scenario.sensors.position_noise_std,
         heading_noise_std_rad=math.radians(scenario.sensors.heading_noise_std_deg),
         hold_s=scenario.control_period_s,
         lag_s=lag_s,
-        turn_accel_max_radps2=setup.max_gain_per_s
-        * 2
-        * (0.814 - 0.5)
-        / scenario.robot.dimensions.wheel_separation_m,
+        turn_accel_max_radps2=setup.max_gain_per_s * turn_max,
         latency_s=0.0,
         latency_compensated=True,
-        turn_rate_max_radps=2 * (0.814 - 0.5) / scenario.robot.dimensions.wheel_separation_m,
+        turn_rate_max_radps=turn_max,
     )
     law = dataclasses.replace(law, barrier_radius=law.delta_T - margin.total)
     fence = scenario.geometry.fence
@@ -217,7 +215,7 @@ def test_sampled_margin_keeps_the_true_error_below_delta_T_with_hold_and_lag(
     plant = LaggedUnicycle(z.real, z.imag, heading, scenario.robot.dimensions.wheel_separation_m, lag_s)
     start = dataclasses.replace(scenario.robot.start, x=z.real, y=z.imag, heading_deg=math.degrees(heading))
     scenario = dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, start=start))
-    cols = run_loop(scenario, law, plant, prealign=False).columns
+    cols = build_loop(scenario, plant, law=law, prealign=False).run().columns
     error = np.abs(law.transformed_state(cols["x"], cols["y"], cols["heading_rad"]).error)
     assert error.max() < law.delta_T, (error.max() / law.delta_T, margin)
 
@@ -250,13 +248,46 @@ def test_gain_cap_bounds_the_barrier_gain_everywhere():
     assert np.abs(paper.omega(x, y, h).omega_radps).max() > np.abs(capped.omega(x, y, h).omega_radps).max()
 
 
-def test_kappa_auto_and_the_same_gain_at_the_orbit():
-    auto = robust_setup(load_scenario(EXPERIMENT, ["controller.kappa=auto", *NOISE]))
-    assert auto.kappa_auto
-    assert auto.kappa / auto.delta_robust**2 == pytest.approx(0.5 * auto.max_gain_per_s)
-    fixed = robust_setup(load_scenario(EXPERIMENT, NOISE))
-    assert fixed.delta_robust < fixed.delta_T
-    assert fixed.kappa / fixed.delta_robust**2 == pytest.approx(0.02 / fixed.delta_T**2)
+def _barrier_gain(law, x, y, heading):
+    """(|E| / delta', the barrier gain g the law applies) at poses, read back from its turn rate:
+    Omega sigma = |rho_dot| + g <rho, e^{i gamma}> (eq. ``control_law_transformed``)."""
+    s = law.transformed_state(x, y, heading)
+    inner = (s.rho.conjugate() * s.heading_unit).real
+    gain = ((law.omega(x, y, heading).omega_radps - s.chi_dot) * law.sigma - s.rho_speed) / inner
+    return np.abs(s.error) / law.barrier_delta, gain
+
+
+def _just_off_the_orbit(scenario):
+    """Poses on the orbit, heading 0.01 rad off its tangent (|E| a few % of delta')."""
+    orbit = scenario.geometry.orbit
+    phase = np.linspace(-np.pi, np.pi, 64, endpoint=False)
+    z = complex(*orbit.center) + orbit.radius * np.exp(1j * phase)
+    return z.real, z.imag, phase + 0.5 * np.pi + 0.01
+
+
+def test_auto_kappa_puts_half_the_cap_at_the_orbit_and_the_cap_from_delta_over_root_2():
+    scenario = load_scenario(EXPERIMENT, ["controller.kappa=auto", *NOISE])
+    assert robust_setup(scenario).kappa_auto
+    law = make_law(scenario)
+    error, gain = _barrier_gain(law, *_just_off_the_orbit(scenario))
+    assert error.max() < 0.05
+    np.testing.assert_allclose(gain, 0.5 * law.max_gain, rtol=3e-3)
+    rng = np.random.default_rng(5)
+    x, y, h = rng.uniform(-1.5, 1.5, 4000), rng.uniform(-1.5, 1.5, 4000), rng.uniform(-np.pi, np.pi, 4000)
+    error, gain = _barrier_gain(law, x, y, h)
+    capped = np.isclose(gain, law.max_gain, rtol=1e-9)
+    assert np.all(capped[(error > 0.72) & (error < 1.0)]) and not np.any(capped[error < 0.69])
+
+
+def test_a_fixed_kappa_keeps_its_gain_at_the_orbit_when_the_margin_tightens_the_barrier():
+    tight = load_scenario(EXPERIMENT, NOISE)
+    paper = load_scenario(EXPERIMENT, [*NOISE, "controller.robust.sampled_margin=false"])
+    tight_law, paper_law = make_law(tight), make_law(paper)
+    assert tight_law.barrier_delta < paper_law.barrier_delta == paper_law.delta_T
+    _, tight_gain = _barrier_gain(tight_law, *_just_off_the_orbit(tight))
+    _, paper_gain = _barrier_gain(paper_law, *_just_off_the_orbit(paper))
+    assert np.all(tight_gain < tight_law.max_gain)
+    np.testing.assert_allclose(tight_gain, paper_gain, rtol=2e-3)
 
 
 def test_the_robust_layer_is_named_in_summary_and_check(tmp_path, capsys):

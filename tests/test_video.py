@@ -18,13 +18,12 @@ import pytest
 from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli.main import main
 from geofence_mujoco.config.loading import apply_overrides, parse_scenario, read_yaml
-from geofence_mujoco.loop.simulation import check_start, make_law, run_loop
 from geofence_mujoco.physics.arena import compile_physics
 from geofence_mujoco.physics.backend import arena_spec
-from geofence_mujoco.runs.runlog import CSV_COLUMNS, derive_columns
-from geofence_mujoco.runs.runner import make_plant, run_scenario
+from geofence_mujoco.runs.runlog import CSV_COLUMNS
+from geofence_mujoco.runs.runner import run_scenario, simulate
 from geofence_mujoco.video import encode, pipeline
-from geofence_mujoco.video.frames import QposRecorder, frame_rows
+from geofence_mujoco.video.frames import frame_rows
 from geofence_mujoco.video.hud import fence_warn_threshold_m, hud_lines
 from geofence_mujoco.video.trail import simplify_trail
 
@@ -37,19 +36,6 @@ def physics_scenario(*overrides: str, duration: float = 2.4):
     """The Khepera experiment, shortened and with a small video."""
     data = read_yaml(SCENARIOS / "khepera_experiment.yaml")
     return parse_scenario(apply_overrides(data, [f"duration={duration}", *SMALL_VIDEO, *overrides]))
-
-
-def simulate(scenario):
-    """(log columns, recorded qpos or None) of a run, as the runner computes them."""
-    law = make_law(scenario)
-    prealign = check_start(scenario, law)
-    plant = make_plant(scenario)
-    recorder = None
-    if hasattr(plant, "qpos"):
-        rows = frame_rows(scenario.n_control_steps, scenario.controller.rate_hz, scenario.video.fps)
-        recorder = QposRecorder(plant, rows)
-    loop = run_loop(scenario, law, plant, prealign=prealign, on_step=recorder)
-    return derive_columns(scenario, law, loop), (recorder.frames() if recorder else None)
 
 
 def read_video(path):
@@ -190,7 +176,8 @@ def test_hud_values_are_the_log_csv_rows(physics_run):
 
 def test_parallel_and_single_process_frames_are_identical(tmp_path):
     scenario = physics_scenario("video.layout=pip")
-    cols, qpos = simulate(scenario)
+    sim = simulate(scenario, record_frames=True)
+    cols, qpos = sim.cols, sim.qpos_frames
     plan = pipeline.plan_frames(scenario, cols, qpos)
     serial = [f.copy() for f in pipeline.iter_frames(plan, workers=1)]
     parallel = [f.copy() for f in pipeline.iter_frames(plan, workers=2)]
@@ -205,7 +192,8 @@ def test_parallel_and_single_process_frames_are_identical(tmp_path):
 
 def test_background_cache_equals_full_render():
     scenario = physics_scenario(duration=1.2)
-    cols, qpos = simulate(scenario)
+    sim = simulate(scenario, record_frames=True)
+    cols, qpos = sim.cols, sim.qpos_frames
     cached = pipeline.plan_frames(scenario, cols, qpos, cache_background=True)
     full = pipeline.plan_frames(scenario, cols, qpos, cache_background=False)
     a = pipeline.FrameComposer(cached)

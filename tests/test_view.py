@@ -1,4 +1,4 @@
-"""``geofence-mujoco view``: the stepped loop equals ``run_loop``, keys, push, session, CLI, Xvfb."""
+"""``geofence-mujoco view``: the stepped loop equals the run loop, keys, push, session, CLI, Xvfb."""
 
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ from conftest import REPO, SCENARIOS
 from geofence_mujoco.cli.main import main
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.loop.simulation import LOG_COLUMNS, ClosedLoop, check_start, make_law, run_loop
+from geofence_mujoco.loop.assembly import build_loop
+from geofence_mujoco.loop.closed_loop import LOG_COLUMNS
 from geofence_mujoco.physics.arena import ARENA_NAMES
 from geofence_mujoco.runs.runner import make_plant, simulate
 from geofence_mujoco.viewer.session import (
@@ -51,17 +52,11 @@ EXPERIMENT = SCENARIOS / "khepera_experiment.yaml"
         ),
     ],
 )
-def test_closed_loop_steps_exactly_like_run_loop(path, overrides):
+def test_stepping_the_loop_equals_running_it(path, overrides):
     scenario = load_scenario(path, overrides)
-    law = make_law(scenario)
-    prealign = check_start(scenario, law)
     calls_run, calls_step = [], []
-    whole = run_loop(
-        scenario, law, make_plant(scenario), prealign=prealign, on_step=lambda k, t: calls_run.append((k, t))
-    )
-    loop = ClosedLoop(
-        scenario, law, make_plant(scenario), prealign=prealign, on_step=lambda k, t: calls_step.append((k, t))
-    )
+    whole = build_loop(scenario, make_plant(scenario), on_step=lambda k, t: calls_run.append((k, t))).run()
+    loop = build_loop(scenario, make_plant(scenario), on_step=lambda k, t: calls_step.append((k, t)))
     rows = []
     while not loop.done:
         rows.append(loop.step())
