@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -35,6 +33,7 @@ def test_clockwise_is_the_mirror_image():
     np.testing.assert_allclose(b.omega_radps, -a.omega_radps)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("heading_deg", [-30.0, 120.0, 179.0])
 def test_lyapunov_function_never_increases_and_it_converges_from_any_heading(heading_deg, tmp_path):
     """V = |e|^2 / 2 is non-increasing even where the Möbius law has no feasible start."""
@@ -63,9 +62,10 @@ def test_shipped_comparison_baseline_leaves_the_fence_and_mobius_does_not():
     assert mobius.contained and mobius.max_E_over_delta_T < 1.0
     assert not baseline.contained
     assert baseline.min_fence_margin_m < -0.05
-    assert math.isfinite(baseline.final_orbit_error_m)
+    assert baseline.final_orbit_error_m < 0.02, "the baseline still converges: it leaves the fence on the way"
 
 
+@pytest.mark.slow
 def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, capsys):
     import json
 

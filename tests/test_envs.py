@@ -48,6 +48,7 @@ def env():
     e.close()
 
 
+@pytest.mark.slow
 def test_import_registers_the_id_with_a_string_entry_point_and_imports_no_simulator():
     code = (
         "import sys, geofence_mujoco, gymnasium as gym; "
@@ -240,6 +241,7 @@ def test_the_shield_keeps_random_wheel_speeds_inside():
     assert stats.cost == 0 and stats.shield_steps > 0 and not stats.terminated
 
 
+@pytest.mark.slow
 def test_the_shield_rarely_acts_on_the_mobius_policy():
     env = GeofenceShield(GeofenceEnv())
     policy = MobiusPolicy(env)

@@ -55,6 +55,7 @@ def feasible_scenarios(draw):
     return parse_scenario(data)
 
 
+@pytest.mark.slow
 @settings(
     max_examples=25,
     deadline=None,

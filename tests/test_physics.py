@@ -106,6 +106,7 @@ def test_measured_minus_true_pose_has_the_configured_spread(tmp_path):
     assert np.std(dh) == pytest.approx(math.radians(0.5), rel=0.05)
 
 
+@pytest.mark.slow
 def test_same_seed_identical_physics_log_other_seed_different(tmp_path):
     path = SCENARIOS / "khepera_noisy.yaml"
     logs = []

@@ -290,6 +290,7 @@ def test_a_fixed_kappa_keeps_its_gain_at_the_orbit_when_the_margin_tightens_the_
     np.testing.assert_allclose(tight_gain, paper_gain, rtol=2e-3)
 
 
+@pytest.mark.slow
 def test_the_robust_layer_is_named_in_summary_and_check(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", str(EXPERIMENT), "--out", str(out), "--no-video", "--set", "duration=3"]) == 0

@@ -174,6 +174,7 @@ def test_hud_values_are_the_log_csv_rows(physics_run):
         assert hud_lines(cols, row, scenario) == lines
 
 
+@pytest.mark.slow
 def test_parallel_and_single_process_frames_are_identical(tmp_path):
     scenario = physics_scenario("video.layout=pip")
     sim = simulate(scenario, record_frames=True)

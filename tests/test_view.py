@@ -228,6 +228,7 @@ def test_no_display_exits_2_and_suggests_run_or_xvfb(monkeypatch, capsys):
     assert "no display" in err and "geofence-mujoco run" in err and "xvfb-run" in err
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(
     shutil.which("xvfb-run") is None, reason="xvfb-run is not installed (apt-get install xvfb)"
 )
