@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.bounds import thm6_bounds
 from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.core.wheels import turn_rate_range_radps
+from geofence_mujoco.loop.assembly import ROBUST_PARTS, make_law, robust_setup, start_pose
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.runs.resources import describe_need, estimate_run
 from geofence_mujoco.runs.results import CheckResult
-from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.core.wheels import turn_rate_range_radps
-from geofence_mujoco.loop.assembly import ROBUST_PARTS, make_law, robust_setup, start_pose
 
 
 def barrier_time_constant(delta: float, kappa: float, max_gain: float = math.inf) -> float:

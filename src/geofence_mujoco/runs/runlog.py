@@ -15,16 +15,16 @@ from typing import Any
 
 import numpy as np
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.bounds import Thm6Bounds, thm6_bounds
 from geofence_mujoco.core.control import MobiusLaw, direction_sign
-from geofence_mujoco.errors import run_exit_code
 from geofence_mujoco.core.feasibility import initial_error
 from geofence_mujoco.core.geometry import Circle
-from geofence_mujoco.progress import progress_bar
-from geofence_mujoco.runs.results import RunSummary
-from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.errors import run_exit_code
 from geofence_mujoco.loop.assembly import start_pose
 from geofence_mujoco.loop.closed_loop import LOOP_COLUMN_DOCS, PHASE_LAW, LoopResult
+from geofence_mujoco.progress import progress_bar
+from geofence_mujoco.runs.results import RunSummary
 
 FINAL_WINDOW_SHARE = 0.10
 """final_orbit_error_m is the max |orbit error| over this last share of the run [-]."""

@@ -10,9 +10,20 @@ from typing import Any
 import numpy as np
 
 from geofence_mujoco.config import yamlio
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.errors import SimulationError
+from geofence_mujoco.loop.assembly import (
+    RobustSetup,
+    build_loop,
+    check_start,
+    make_law,
+    robust_setup,
+    start_pose,
+)
+from geofence_mujoco.loop.closed_loop import LoopResult, Plant
 from geofence_mujoco.loop.kinematic import UnicyclePlant
+from geofence_mujoco.progress import wants_progress
 from geofence_mujoco.runs.output import (
     atomic_directory,
     check_beside_products,
@@ -22,7 +33,6 @@ from geofence_mujoco.runs.output import (
     video_destination,
 )
 from geofence_mujoco.runs.plots import plot_run
-from geofence_mujoco.progress import wants_progress
 from geofence_mujoco.runs.resources import check_workers
 from geofence_mujoco.runs.results import RunResult, RunSummary
 from geofence_mujoco.runs.runlog import (
@@ -33,9 +43,6 @@ from geofence_mujoco.runs.runlog import (
     write_csv,
     write_json,
 )
-from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.loop.assembly import RobustSetup, build_loop, check_start, make_law, robust_setup, start_pose
-from geofence_mujoco.loop.closed_loop import LoopResult, Plant
 from geofence_mujoco.video.frames import QposRecorder, frame_rows
 
 LOG_FILE = "log.csv"
