@@ -155,7 +155,7 @@ class LaggedUnicycle(UnicyclePlant):
 
 
 # Found by hypothesis: with course compensation on the ideal unicycle this start chattered to
-# |E| = 1.0088 delta_T (simulation.robust_parts: no course compensation without sideslip).
+# |E| = 1.0088 delta_T (assembly.robust_parts: no course compensation without sideslip).
 @example(
     root="small",
     direction="ccw",
