@@ -118,7 +118,7 @@ def profile_sweep(plan, folder: Path) -> dict[str, float]:
 
     mj_step = sum(row[3] for (_, _, func), row in stats.items() if "mj_step" in func) / n
     plant = cumulative("physics/backend.py", PLANT_METHODS)
-    loop = cumulative("simulation.py", ("run_loop",))
+    loop = cumulative("loop/closed_loop.py", ("run",))
     finish = cumulative("runner.py", ("finish_simulation",))
     task = cumulative("sweep/execute.py", ("run_task",))
     sweep = cumulative("sweep/driver.py", ("run_sweep",))

@@ -79,7 +79,7 @@ def test_compare_writes_both_run_folders_and_a_side_by_side_video(tmp_path, caps
         "--video", str(tmp_path / "c.mp4"), "--no-progress",
         "--set", "duration=2", "--set", "video.width=320", "--set", "video.height=240",
     ]  # fmt: skip
-    assert main(args) == 0
+    assert main(args) == 1  # the baseline leaves the fence; compare judges both variants
     report = json.loads((out / "compare.json").read_text())
     assert set(report["variants"]) == {"mobius_small", "baseline"}
     for label in report["variants"]:

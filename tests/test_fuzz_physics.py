@@ -14,7 +14,7 @@ from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError, SimulationError
-from geofence_mujoco.loop.simulation import ClosedLoop, check_start, make_law
+from geofence_mujoco.loop.assembly import build_loop, check_start, make_law
 from geofence_mujoco.physics.backend import MAX_TILT_DEG, PhysicsPlant
 from geofence_mujoco.runs.check_report import a_priori
 from geofence_mujoco.runs.runner import make_plant, simulate
@@ -93,7 +93,7 @@ def test_upright_runs_lean_far_less_than_the_tip_limit():
     plant = make_plant(scenario)
     assert isinstance(plant, PhysicsPlant)
     law = make_law(scenario)
-    loop = ClosedLoop(scenario, law, plant, prealign=check_start(scenario, law))
+    loop = build_loop(scenario, plant, law=law, prealign=check_start(scenario, law))
     while not loop.done:
         loop.step()
         assert plant.tilt_deg() < MAX_TILT_DEG / 10.0
@@ -132,7 +132,7 @@ def test_divergence_error_carries_the_rows_before_it(monkeypatch):
     scenario = _khepera()
     plant = make_plant(scenario)
     law = make_law(scenario)
-    loop = ClosedLoop(scenario, law, plant, prealign=False)
+    loop = build_loop(scenario, plant, law=law, prealign=False)
     with pytest.raises(SimulationError) as info:
         while not loop.done:
             loop.step()

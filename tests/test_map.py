@@ -11,8 +11,8 @@ from conftest import REPO, scenario_dict
 from geofence_mujoco.cli.app import main as cli_main
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
+from geofence_mujoco.loop.assembly import build_loop, make_law, robust_setup
 from geofence_mujoco.loop.kinematic import UnicyclePlant
-from geofence_mujoco.loop.simulation import make_law, robust_setup, run_loop
 from geofence_mujoco.runs.output import MARKER_NAME
 from geofence_mujoco.runs.runlog import derive_columns
 from geofence_mujoco.sweep import containment_map
@@ -38,7 +38,7 @@ def scalar_contained(scenario, x, y, heading_rad, seed=None) -> bool:
         scenario = replace(scenario, sensors=replace(scenario.sensors, seed=int(seed)))
     law = make_law(scenario, robust_setup(scenario))
     plant = UnicyclePlant(x, y, heading_rad, scenario.robot.dimensions.wheel_separation_m)
-    loop = run_loop(scenario, law, plant, prealign=False)
+    loop = build_loop(scenario, plant, law=law, prealign=False).run()
     return bool(np.all(derive_columns(scenario, law, loop)["fence_margin_m"] > 0.0))
 
 

@@ -12,8 +12,9 @@ import dataclasses
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.errors import Judged
-
+from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import (
     atomic_directory,
     check_beside_products,
@@ -22,11 +23,9 @@ from geofence_mujoco.runs.output import (
     place_file,
     video_destination,
 )
-from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.runs.runlog import write_json
 from geofence_mujoco.runs.runner import RUN_PRODUCTS, Simulation, simulate, write_run_folder
-from geofence_mujoco.config.schema import Scenario
 
 DEFAULT_AGAINST = ("controller.law=baseline",)
 COMPARE_FILE = "compare.json"

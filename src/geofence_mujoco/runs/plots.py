@@ -16,9 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.control import MobiusLaw, direction_sign
 from geofence_mujoco.core.geometry import Circle
-from geofence_mujoco.config.schema import Scenario
 
 FENCE_COLOR = "#d62728"
 ORBIT_COLOR = "#2ca02c"

@@ -15,8 +15,8 @@ import math
 import os
 from dataclasses import dataclass
 
-from geofence_mujoco.errors import ConfigError
 from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.errors import ConfigError
 
 BYTES_PER_CONTROL_STEP = 1000
 """Peak memory per logged control step [bytes] (measured 815: ~100 float64 values)."""

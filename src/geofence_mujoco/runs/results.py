@@ -15,9 +15,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+from geofence_mujoco.config.schema import Backend
 from geofence_mujoco.core.control import Direction
 from geofence_mujoco.core.geometry import Root
-from geofence_mujoco.config.schema import Backend
 
 Status = Literal["ok", "simulation_error"]
 """``ok``: the loop ran to the end; ``simulation_error``: it stopped early (see ``error``)."""

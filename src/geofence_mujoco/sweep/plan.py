@@ -31,7 +31,7 @@ from geofence_mujoco.config.schema import Scenario, StartSpec
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.core.feasibility import HeadingWindow, heading_window
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.simulation import check_start, make_law
+from geofence_mujoco.loop.assembly import check_start, make_law
 from geofence_mujoco.runs.resources import check_plan_budget, check_run_budget
 from geofence_mujoco.sweep.grid import cells
 from geofence_mujoco.sweep.keys import read_value

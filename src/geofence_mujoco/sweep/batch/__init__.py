@@ -1,6 +1,6 @@
 """Many kinematic runs at once: the loop of ``run`` vectorised over runs with numpy.
 
-Pure numpy. One step of :class:`~geofence_mujoco.loop.simulation.ClosedLoop` on
+Pure numpy. One step of :class:`~geofence_mujoco.loop.closed_loop.ClosedLoop` on
 :class:`~geofence_mujoco.loop.kinematic.UnicyclePlant` is applied to every run of a chunk at
 once. Each run keeps its own numbers (speed, kappa, root, direction, geometry, seed, start);
 runs that differ in loop structure (step count, period, latency, robust parts, saturation

@@ -20,7 +20,7 @@ from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import ConfigError
-from geofence_mujoco.loop.simulation import RobustSetup, check_start, make_law, robust_setup, start_pose
+from geofence_mujoco.loop.assembly import RobustSetup, check_start, make_law, robust_setup, start_pose
 from geofence_mujoco.sweep.batch.kernel import ChunkResult, run_chunk
 from geofence_mujoco.sweep.batch.params import (
     KernelParams,
@@ -119,7 +119,7 @@ def prepare(scenario: Scenario, cache: dict[tuple, LawSetup] | None = None) -> P
     """Law, start and pre-alignment of one scenario; ``cache`` shares laws between runs.
 
     Raises:
-        InfeasibleStartError: as ``run`` does (see :func:`simulation.check_start`).
+        InfeasibleStartError: as ``run`` does (see :func:`assembly.check_start`).
     """
     key = law_key(scenario)
     shared = cache.get(key) if cache is not None else None

@@ -1,6 +1,6 @@
 """The batch kernel: one step of the closed loop on the ideal unicycle, for every run of a chunk.
 
-Each step is the scalar loop's (:class:`~geofence_mujoco.loop.simulation.ClosedLoop` on
+Each step is the scalar loop's (:class:`~geofence_mujoco.loop.closed_loop.ClosedLoop` on
 :class:`~geofence_mujoco.loop.kinematic.UnicyclePlant`), in its order: measure (latency,
 per-run seeded noise), pre-align, the robust layer's inputs (speed feedback and ramp, latency
 and hold compensation), the Möbius law (barrier floor, gain cap, tightened barrier), wheel

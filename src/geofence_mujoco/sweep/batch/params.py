@@ -19,14 +19,14 @@ import numpy as np
 
 from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.control import MobiusLaw
-from geofence_mujoco.loop.prealign import WHEEL_SHARE as PREALIGN_WHEEL_SHARE
-from geofence_mujoco.loop.simulation import (
+from geofence_mujoco.loop.assembly import (
     RobustSetup,
     ramp_accel_mps2,
     robust_parts,
     scenario_plant_facts,
     start_pose,
 )
+from geofence_mujoco.loop.prealign import turn_limit_radps
 
 Terms = TypeVar("Terms")
 """One of the terms groups of :class:`KernelParams`."""
@@ -209,12 +209,6 @@ def _combine(fn: Callable[[list[np.ndarray]], np.ndarray], params: Sequence[Kern
     return KernelParams(**groups)
 
 
-def prealign_turn_limit_radps(wheel_limit_mps: float, separation_m: float) -> float:
-    """Largest turn rate of the pre-alignment: its wheel share of the limit, in place [rad/s]."""
-    # TODO(lead): use loop.prealign.turn_limit_radps
-    return 2.0 * PREALIGN_WHEEL_SHARE * wheel_limit_mps / separation_m
-
-
 def kernel_params(scenario: Scenario, law: MobiusLaw, setup: RobustSetup) -> KernelParams:
     """The one-run :class:`KernelParams` of a scenario and its law, at the scenario's start."""
     x0, y0, h0 = start_pose(scenario)
@@ -293,7 +287,7 @@ def _drive_terms(scenario: Scenario, setup: RobustSetup) -> dict[str, float]:
         "half_separation_m": 0.5 * sep,
         "wheel_limit_mps": limit,
         "ramp_mps2": ramp if setup.enabled else math.inf,
-        "prealign_turn_radps": prealign_turn_limit_radps(limit, sep),
+        "prealign_turn_radps": turn_limit_radps(limit, sep),
     }
 
 
