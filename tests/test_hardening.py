@@ -334,8 +334,19 @@ def test_a_fence_that_nearly_touches_the_orbit_is_refused(gap, write_scenario, c
 
 
 def test_a_gap_of_a_thousandth_orbit_radius_still_runs_cleanly():
-    orbit, fence = Circle((0.0, 0.0), 1.0), Circle((0.5, 0.0), 1.5 + 1.1e-3)
-    assert GeofenceGeometry(orbit, fence).delta_T > 0
+    """README "Geometry limits": at a gap of 1e-3 orbit radii the loop still runs cleanly."""
+    from geofence_mujoco.core.feasibility import heading_window
+    from geofence_mujoco.loop.assembly import make_law
+    from geofence_mujoco.runs.runner import run_scenario
+
+    data = scenario_dict(duration=5.0, geometry={"fence": {"radius": 1.5 + 1.1e-3}})
+    data["robot"]["start"] = {"x": -1.0, "y": 0.0, "heading_deg": 0.0}
+    window = heading_window(make_law(parse_scenario(data)), -1.0, 0.0)
+    data["robot"]["start"]["heading_deg"] = math.degrees(window.best_heading_rad)
+    summary = run_scenario(parse_scenario(data), None, progress=False).summary
+    assert summary.contained and summary.status == "ok"
+    assert summary.max_E_over_delta_T < 1.0 and summary.clamped_steps == 0
+    assert 0.0 < summary.min_fence_margin_m < 2.2e-3
 
 
 def test_coordinates_too_large_for_the_gap_are_refused():

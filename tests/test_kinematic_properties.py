@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -11,8 +12,9 @@ from hypothesis import strategies as st
 
 from conftest import scenario_dict
 from geofence_mujoco.config.loading import parse_scenario
-from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.loop.assembly import make_law
+from geofence_mujoco.core.feasibility import heading_window, initial_error
+from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.loop.assembly import make_law, robust_setup
 from geofence_mujoco.runs.runner import run_scenario, simulate
 
 BARRIER_TIME_CONSTANT_S = 5.0
@@ -52,7 +54,25 @@ def feasible_scenarios(draw):
     data["robot"]["start"]["heading_deg"] = math.degrees(heading)
     # kappa from the barrier's time constant 2 delta_T^2 / kappa (see README)
     data["controller"]["kappa"] = 2.0 * law.delta_T**2 / BARRIER_TIME_CONSTANT_S
+    assume(_leaves_room_for_the_hold(data, law, start, heading))
     return parse_scenario(data)
+
+
+def _leaves_room_for_the_hold(data: dict, law, start: complex, heading_rad: float) -> bool:
+    """Whether |E(0)| lies inside the sampled-data barrier delta' of the robust layer.
+
+    Theorem ``thm6`` is continuous-time. Under the 200 Hz hold a start a hair below delta_T
+    can cross it in one hold: hypothesis found |E(0)| = 0.9993 delta_T (large root, kappa 3.35)
+    reaching 3.49 delta_T, while the run stayed inside. The robust layer's margin
+    delta_T - delta' is the room one hold needs; the property is asserted from starts inside it.
+    """
+    robust = copy.deepcopy(data)
+    robust["controller"]["robust"] = {"enabled": True}
+    try:
+        setup = robust_setup(parse_scenario(robust))
+    except ConfigError:
+        return False
+    return initial_error(law, start.real, start.imag, heading_rad) < setup.delta_robust
 
 
 @pytest.mark.slow
@@ -107,3 +127,31 @@ def test_clockwise_scenario_is_the_mirror_image_of_its_counter_clockwise_twin():
     np.testing.assert_allclose(cw["y"], -ccw["y"], atol=1e-9)
     np.testing.assert_allclose(cw["omega_cmd"], -ccw["omega_cmd"], atol=1e-9)
     np.testing.assert_allclose(cw["E_abs"], ccw["E_abs"], atol=1e-12)
+
+
+def test_a_start_a_hair_below_the_barrier_crosses_it_under_the_hold():
+    """The sampled-data gap in the paper's guarantee, on the ideal unicycle (hypothesis found it).
+
+    From |E(0)| = 0.9993 delta_T the paper's law at 200 Hz keeps the robot inside but lets |E|
+    reach about 3.5 delta_T; the robust layer's sampled-data barrier refuses that start.
+    """
+    data = scenario_dict(
+        duration=60.0,
+        geometry={
+            "orbit": {"center": [0.0, 0.0], "radius": 1.0, "direction": "ccw"},
+            "fence": {"center": [-0.5092190355580453, -0.3800060794137114], "radius": 2.264286959941721},
+        },
+        robot={"speed": 0.5, "start": {"x": -0.5599596964780711, "y": 0.1794571798040751,
+                                       "heading_deg": -100.58808165540232}},
+        controller={"root": "large", "rate_hz": 200, "kappa": 3.348026591773878},
+    )  # fmt: skip
+    scenario = parse_scenario(data)
+    law = make_law(scenario)
+    start = scenario.robot.start
+    ratio = initial_error(law, start.x, start.y, math.radians(start.heading_deg)) / law.delta_T
+    assert 0.999 < ratio < 1.0
+    s = run_scenario(scenario, None, progress=False).summary
+    assert s.contained and s.max_E_over_delta_T > 3.0
+    assert not _leaves_room_for_the_hold(
+        data, law, complex(start.x, start.y), math.radians(start.heading_deg)
+    )
