@@ -27,6 +27,7 @@ def test_the_readme_example_runs(capsys, monkeypatch):
     assert "contained True" in out and "1000 control steps" in out
 
 
+@pytest.mark.slow
 def test_run_returns_a_typed_summary_and_the_log_columns(tmp_path):
     scenario = gm.load_scenario(EXPERIMENT, ["duration=2", "video.enabled=false"])
     result = gm.run(scenario, out=tmp_path / "run")

@@ -55,6 +55,7 @@ def test_baseline_gain_is_validated():
         parse_scenario(scenario_dict(controller={"law": "baseline", "baseline_gain": -1}))
 
 
+@pytest.mark.slow
 def test_shipped_comparison_baseline_leaves_the_fence_and_mobius_does_not():
     path = SCENARIOS / "compare_baseline.yaml"
     mobius = run_scenario(load_scenario(path), None).summary

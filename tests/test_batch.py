@@ -121,6 +121,7 @@ def equality(tmp_path_factory):
     return local_and_batch_rows(tmp_path_factory.mktemp("equality"), EQUALITY_SWEEP)
 
 
+@pytest.mark.slow
 def test_batch_rows_equal_local_rows_with_noise_saturation_both_roots_and_directions(equality):
     plan, local, rows = equality
     assert len(plan.runs) == 576 and len(local) >= 200
@@ -181,6 +182,7 @@ def mixed_shape_tasks() -> list[RunTask]:
     return tasks
 
 
+@pytest.mark.slow
 def test_mixed_shapes_in_one_call_give_the_rows_of_each_run_alone():
     tasks = mixed_shape_tasks()
     assert len({batch.loop_shape(t.scenario) for t in tasks}) == 12
@@ -245,6 +247,7 @@ def test_physics_sweep_with_batch_exits_2_with_one_line(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_interrupted_batch_sweep_resumes_by_chunk(tmp_path, monkeypatch):
     monkeypatch.setattr(batch, "CHUNK_RUNS", 5)
     sweep = {**EQUALITY_SWEEP, "samples": 1, "grid": {"robot.saturation": ["clip", "scale"]}}
@@ -270,6 +273,7 @@ def test_interrupted_batch_sweep_resumes_by_chunk(tmp_path, monkeypatch):
     assert all(not differences(a, b) for a, b in zip(local, whole, strict=True))
 
 
+@pytest.mark.slow
 def test_batch_chunks_on_a_dask_cluster_give_the_same_rows(tmp_path, monkeypatch):
     distributed = pytest.importorskip("distributed")
     from geofence_mujoco.sweep.executors import DaskExecutor

@@ -182,6 +182,7 @@ def test_run_writes_summary_log_and_plots(write_scenario, tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
+@pytest.mark.slow
 def test_same_seed_same_log_and_other_seed_other_log(write_scenario, tmp_path, capsys):
     path = write_scenario(
         scenario_dict(duration=3.0, sensors={"position_noise_std": 0.002, "heading_noise_std_deg": 0.5})
@@ -198,6 +199,7 @@ def test_same_seed_same_log_and_other_seed_other_log(write_scenario, tmp_path, c
     assert logs[0] != logs[2]
 
 
+@pytest.mark.slow
 def test_failed_run_keeps_the_previous_folder(write_scenario, tmp_path, capsys, monkeypatch):
     path = write_scenario(scenario_dict(duration=1.0))
     out = tmp_path / "run"
@@ -215,6 +217,7 @@ def test_failed_run_keeps_the_previous_folder(write_scenario, tmp_path, capsys, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenario.yaml"]
 
 
+@pytest.mark.slow
 def test_breach_exits_1(write_scenario, tmp_path, capsys):
     """A 1 s measurement latency (500 steps at 500 Hz) defeats the barrier: exit code 1."""
     data = scenario_dict(duration=10.0, sensors={"latency_steps": 500})

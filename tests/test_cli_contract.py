@@ -155,6 +155,7 @@ def test_the_exit_code_is_decided_by_what_was_judged(judged, code):
     assert judged_exit_code(judged) == code
 
 
+@pytest.mark.slow
 def test_compare_exits_1_when_the_second_variant_leaves_the_fence(tmp_path, capsys):
     # the Möbius law stays inside, the baseline swings out (scenarios/compare_baseline.yaml)
     args = [
@@ -182,7 +183,7 @@ def test_the_map_judges_the_runs_from_feasible_start_poses():
     law = plan.shared.law
     expected = [
         heading_window(law, float(x), float(y)).contains(float(h))
-        for x, y, h in zip(p["x0"], p["y0"], p["h0"], strict=True)
+        for x, y, h in zip(p.start.x_m, p.start.y_m, p.start.heading_rad, strict=True)
     ]
     feasible = map_cli.feasible_runs(plan)
     assert feasible.ravel().tolist() == expected
@@ -210,6 +211,7 @@ def test_a_map_whose_only_breaches_start_outside_the_window_exits_0(weak_scenari
     assert f"0/{n_judged} runs from feasible starts left the fence" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_map_exits_1_when_a_run_from_a_feasible_start_leaves_the_fence(
     weak_scenario, tmp_path, monkeypatch, capsys
 ):

@@ -223,6 +223,7 @@ def test_leaving_the_fence_terminates_unless_turned_off_and_time_truncates():
     assert not off.terminated and off.steps == 800 and off.cost > on.cost
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", ADVERSARIES, ids=lambda p: p.__name__)
 def test_the_shield_keeps_adversaries_inside_under_physics_noise_and_saturation(policy):
     env = GeofenceShield(GeofenceEnv(short(12.0)))

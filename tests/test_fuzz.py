@@ -142,6 +142,7 @@ def test_mutated_scenarios_keep_the_contract_on_check(workspace, capsys, data):
     path.unlink()
 
 
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(mutated_scenarios())
 def test_mutated_scenarios_keep_the_contract_on_run(workspace, capsys, data):
@@ -225,6 +226,7 @@ CORPUS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CORPUS))
 @pytest.mark.parametrize("command", ["check", "run"])
 def test_issue_corpus(name, command, workspace, capsys):

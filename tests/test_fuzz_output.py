@@ -90,6 +90,7 @@ def tiny_mount(tmp_path):
 # --- row 1: a rerun never deletes what the tool did not write ---------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("added", ["notes.txt", "analysis/fit.py", "empty_folder/"])
 def test_a_rerun_over_files_the_user_added_is_refused_and_keeps_them(
     added, scenario_file, run_folder, capsys
@@ -116,12 +117,14 @@ def test_a_product_the_user_edited_counts_as_theirs(scenario_file, run_folder, c
     assert snapshot(run_folder.parent) == before
 
 
+@pytest.mark.slow
 def test_a_deleted_product_does_not_block_the_rerun(scenario_file, run_folder, capsys):
     (run_folder / "errors.png").unlink()
     assert run_cli(["run", scenario_file, "--out", run_folder, *FAST], capsys)[0] == 0
     assert (run_folder / "errors.png").is_file()
 
 
+@pytest.mark.slow
 def test_a_copied_marker_does_not_make_a_users_folder_replaceable(
     scenario_file, run_folder, tmp_path, capsys
 ):
@@ -161,6 +164,7 @@ def test_a_first_format_marker_is_replaceable_only_when_it_is_all_there_is(scena
     assert (legacy / "log.csv").is_file()
 
 
+@pytest.mark.slow
 def test_the_manifest_lists_exactly_the_run_folders_products(run_folder):
     marker = json.loads((run_folder / MARKER_NAME).read_text())
     assert marker["format"] == 2 and marker["files"] == manifest(run_folder)
@@ -203,6 +207,7 @@ def test_a_scenario_named_sweeps_runs_beside_the_sweep_root(write_scenario, tmp_
 # --- row 3: '..' and abandoned folders ---------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_dot_dot_into_a_run_folder_replaces_it_cleanly(scenario_file, run_folder, tmp_path, capsys):
     code, out, _ = run_cli(["run", scenario_file, "--out", f"{run_folder}/../r1", *FAST], capsys)
     assert code == 0 and str(run_folder) in out
@@ -210,6 +215,7 @@ def test_dot_dot_into_a_run_folder_replaces_it_cleanly(scenario_file, run_folder
     assert replace_refusal(run_folder) is None
 
 
+@pytest.mark.slow
 def test_dot_dot_through_a_missing_folder_creates_nothing_on_the_way(scenario_file, tmp_path, capsys):
     assert run_cli(["run", scenario_file, "--out", tmp_path / "nonexist" / ".." / "x", *FAST], capsys)[0] == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.yaml", "x"]
@@ -253,6 +259,7 @@ def test_a_name_past_the_limit_is_refused_before_the_simulation(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.yaml"]
 
 
+@pytest.mark.slow
 def test_a_name_at_the_limit_is_written_and_replaced(scenario_file, tmp_path, capsys):
     out = tmp_path / ("r" * 255)
     for _ in range(2):
@@ -267,6 +274,7 @@ def test_shortened_names_fit_and_stay_distinct():
     assert len(short_tag("é" * 200, 40).encode()) <= 215
 
 
+@pytest.mark.slow
 def test_a_path_through_a_product_file_is_refused_up_front(scenario_file, run_folder, no_simulation, capsys):
     code, _, err = run_cli(["run", scenario_file, "--out", run_folder / "summary.json" / "x", *FAST], capsys)
     assert code == 2 and "is a file" in err
@@ -323,6 +331,7 @@ def test_too_many_workers_are_refused_before_the_simulation(scenario_file, tmp_p
 # --- row 15: one writer at a time --------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_second_writer_of_one_folder_is_refused(scenario_file, tmp_path, capsys):
     target = tmp_path / "r"
     with atomic_directory(target) as staging:
@@ -354,6 +363,7 @@ def test_the_lock_is_held_from_before_the_simulation(scenario_file, tmp_path, mo
 # --- row 21: the current folder, its parents, home, root ---------------------------------------
 
 
+@pytest.mark.slow
 def test_the_current_folder_and_above_are_refused(scenario_file, run_folder, tmp_path, monkeypatch, capsys):
     inner = run_folder / "inner"
     monkeypatch.chdir(run_folder)
@@ -375,6 +385,7 @@ def test_the_home_folder_and_root_are_refused(scenario_file, run_folder, monkeyp
 # --- leftovers ---------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_swap_that_fails_restores_the_previous_run(scenario_file, run_folder, monkeypatch, capsys):
     before = snapshot(run_folder)
     real_replace = os.replace

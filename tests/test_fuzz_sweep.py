@@ -60,6 +60,7 @@ def _interrupted(path, out, n: int = 1) -> None:
 # --- row 1: --restart deletes only what the tool wrote --------------------------------------
 
 
+@pytest.mark.slow
 def test_restart_keeps_files_in_parts_that_the_tool_did_not_write(tmp_path, capsys):
     path = _sweep(tmp_path, samples=3)
     out = tmp_path / "out"
@@ -76,6 +77,7 @@ def test_restart_keeps_files_in_parts_that_the_tool_did_not_write(tmp_path, caps
     assert command.main(_args(path, out)) == 0  # the kept file does not block a resume
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("copied", [True, False])
 def test_a_copied_or_forged_manifest_does_not_let_restart_delete_user_files(copied, tmp_path, capsys):
     path = _sweep(tmp_path, samples=2)
@@ -205,6 +207,7 @@ def test_axis_labels_with_pipes_and_newlines_keep_the_report_tables_whole(tmp_pa
 MAP_ARGS = ["--resolution", "5", "--headings", "1", "--set", "duration=0.5", "--no-progress"]
 
 
+@pytest.mark.slow
 def test_map_seeds_past_the_largest_seed_are_refused(tmp_path, capsys):
     out = tmp_path / "map"
     argv = [str(SCENARIOS / "khepera_experiment.yaml"), *MAP_ARGS, "--out", str(out)]

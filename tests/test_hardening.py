@@ -55,6 +55,7 @@ def scenario_file(write_scenario):
 # --- output folders -------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_run_folder_is_marked_and_can_be_replaced(scenario_file, tmp_path, capsys):
     out = tmp_path / "run"
     assert run_cli(["run", scenario_file, "--out", out, *FAST], capsys)[0] == 0
@@ -65,6 +66,7 @@ def test_a_run_folder_is_marked_and_can_be_replaced(scenario_file, tmp_path, cap
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenario.yaml"]
 
 
+@pytest.mark.slow
 def test_an_empty_folder_may_be_filled(scenario_file, tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert run_cli(["run", scenario_file, "--out", tmp_path / "empty", *FAST], capsys)[0] == 0
@@ -110,6 +112,7 @@ def test_an_unwritable_parent_is_exit_2(scenario_file, tmp_path, capsys):
     assert code == 2 and "permission" in err
 
 
+@pytest.mark.slow
 def test_leftovers_of_killed_runs_are_cleaned_and_nothing_else(scenario_file, tmp_path, capsys):
     dead = 2**22 + 12345  # above the default pid_max, so no process has it
     staging = tmp_path / f".run.geofence-mujoco-staging-{dead}-abc123"
@@ -147,6 +150,7 @@ def test_a_killed_commit_is_recovered_by_the_next_run(tmp_path):
     assert clean_leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_scenario_video_paths_stay_inside_and_survive_the_commit(write_scenario, tmp_path, capsys):
     path = write_scenario(scenario_dict(video={"enabled": True, "path": "videos/clip.mp4"}))
     out = tmp_path / "run"
@@ -157,6 +161,7 @@ def test_scenario_video_paths_stay_inside_and_survive_the_commit(write_scenario,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run", "scenario.yaml"]
 
 
+@pytest.mark.slow
 def test_video_flag_inside_the_run_folder_survives_and_outside_goes_there(scenario_file, tmp_path, capsys):
     out = tmp_path / "run"
     assert (
@@ -408,6 +413,7 @@ def test_sweep_manifest_that_is_not_an_object_is_exit_2(manifest, tmp_path, caps
     assert "sweep.json" in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("damage", ["empty", "garbage"])
 def test_corrupt_parts_are_exit_2_with_a_restart_hint_and_restart_recovers(damage, tmp_path, capsys):
     path = _small_sweep(tmp_path, samples=3)
@@ -433,6 +439,7 @@ def test_a_fixed_set_value_is_blamed_on_set_not_on_a_grid_level(tmp_path, capsys
     assert "set.duration" in err and "grid." not in err.split(":")[1]
 
 
+@pytest.mark.slow
 def test_sweep_workers_exit_when_their_parent_is_killed(tmp_path):
     script = textwrap.dedent(
         """

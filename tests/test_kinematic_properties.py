@@ -102,6 +102,7 @@ def test_paper_run_converges_to_v_over_r_and_lyapunov_decreases():
     assert s.max_E_over_delta_T == pytest.approx(s.E0 / s.delta_T, rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("root", ["small", "large"])
 def test_barrier_never_increases_on_the_ideal_unicycle(root):
     """S(t) is non-increasing (eq. Lyapunov_function_derivative_new) up to sampling error."""

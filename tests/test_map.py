@@ -52,6 +52,7 @@ def small_map(tmp_path_factory):
     return code, out, np.load(out / "map.npz")
 
 
+@pytest.mark.slow
 def test_map_writes_its_products_into_a_marked_folder(small_map):
     code, out, data = small_map
     assert code == 0
@@ -168,6 +169,7 @@ def test_bad_counts_exit_2_with_one_line(tmp_path, capsys, args, expected):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_map_chunks_on_a_dask_cluster_give_the_same_maps(monkeypatch):
     distributed = pytest.importorskip("distributed")
     from geofence_mujoco.sweep import batch

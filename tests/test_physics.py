@@ -35,6 +35,7 @@ def test_there_are_physics_scenarios():
     assert {"khepera_experiment", "khepera_saturation_stress", "khepera_noisy", "khepera_whole_body"} <= names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", PHYSICS_SCENARIOS, ids=lambda p: p.stem)
 def test_shipped_physics_scenarios_stay_inside_and_settle(path):
     scenario = load_scenario(path)
@@ -86,6 +87,7 @@ def _random_physics_cases(n: int, seed: int) -> list[dict]:
 RANDOM_CASES = _random_physics_cases(50, seed=2026)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(len(RANDOM_CASES)))
 def test_random_feasible_starts_stay_inside_under_physics_noise_and_saturation(index):
     data = RANDOM_CASES[index]
@@ -95,6 +97,7 @@ def test_random_feasible_starts_stay_inside_under_physics_noise_and_saturation(i
     assert s.final_orbit_error_m < RESIDUAL_ORBIT_ERROR_M, (data["robot"], s.final_orbit_error_m)
 
 
+@pytest.mark.slow
 def test_measured_minus_true_pose_has_the_configured_spread(tmp_path):
     path = SCENARIOS / "khepera_noisy.yaml"
     out = tmp_path / "noisy"
@@ -129,6 +132,7 @@ def test_same_seed_identical_physics_log_other_seed_different(tmp_path):
     assert logs[0] != logs[2]
 
 
+@pytest.mark.slow
 def test_kinematic_and_physics_agree_on_the_noise_free_experiment():
     """Same scenario, robot already rolling at t = 0, only the plant differs.
 
@@ -204,6 +208,7 @@ def test_plant_health_check_raises_on_non_finite_state():
         plant.advance(0.01)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("strategy", "contained"), [("clip", False), ("scale", True), ("turn_priority", True)]
 )

@@ -25,6 +25,7 @@ def _stderr_of(args: list[str]) -> str:
     return done.stderr
 
 
+@pytest.mark.slow
 def test_an_env_left_unclosed_after_rendering_exits_silently():
     code = (
         "import gymnasium as gym, geofence_mujoco\n"

@@ -77,6 +77,7 @@ def test_small_sweep_has_a_dozen_runs_and_some_infeasible(small):
     assert all(r["outcome"] == "contained" for r in rows if r["outcome"] != "infeasible")
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_same_rows_as_one(small, tmp_path):
     _, plan, rows = small
     outcome = run_sweep(plan, tmp_path / "out2", LocalExecutor(2), progress=False)
@@ -115,6 +116,7 @@ def test_unpaired_sweep_draws_every_run_afresh(tmp_path):
     assert len(starts) == len(plan.runs)
 
 
+@pytest.mark.slow
 def test_dask_executor_gives_the_same_rows_as_local(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     from geofence_mujoco.sweep.executors import DaskExecutor
@@ -148,6 +150,7 @@ def interrupt_after(plan, out, n: int) -> list[int]:
     return seen
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_redoing_finished_runs(small, tmp_path):
     _, plan, rows = small
     out = tmp_path / "resume"
@@ -182,6 +185,7 @@ def test_report_only_reports_what_an_interrupted_sweep_saved(small, tmp_path, ca
     assert ResultStore(out).done() == saved
 
 
+@pytest.mark.slow
 def test_changed_definition_is_refused_then_restarted(small, tmp_path, capsys):
     path, _, _ = small
     out = tmp_path / "changed"
@@ -437,6 +441,7 @@ def test_wilson_interval_edges():
 # --- physics ------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_small_physics_sweep_with_two_workers(tmp_path):
     sweep = {
         "base": str(SCENARIOS / "khepera_experiment.yaml"),

@@ -71,6 +71,7 @@ def physics_run(tmp_path_factory):
     return scenario, out, outcome.summary, drawn
 
 
+@pytest.mark.slow
 def test_physics_video_reads_back_as_h264(physics_run):
     scenario, out, summary, _ = physics_run
     codec, width, height, duration, frames = read_video(out / "video.mp4")
@@ -207,6 +208,7 @@ def test_background_cache_equals_full_render():
     b.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("layout", "camera"), [("single", "track"), ("side_by_side", "top"), ("pip", "top")])
 def test_kinematic_backend_renders_every_layout(tmp_path, layout, camera):
     data = scenario_dict(
