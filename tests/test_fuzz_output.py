@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 
 from conftest import scenario_dict
-from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.errors import ConfigError, OutputError
 from geofence_mujoco.runs.compare import compare_products
@@ -34,18 +33,8 @@ from geofence_mujoco.runs.output import (
 )
 from geofence_mujoco.runs.output import SWEEPS_ROOT as SWEEP_ROOT
 from geofence_mujoco.runs.runner import RUN_PRODUCTS, run_scenario
-from test_fuzz import assert_contract, snapshot
-
-FAST = ["--no-video", "--no-progress", "--set", "duration=0.5"]
-TINY_VIDEO = ["--set", "video.enabled=true", "--set", "video.width=64", "--set", "video.height=64",
-              "--set", "video.fps=4", "--set", "duration=0.5", "--no-progress"]  # fmt: skip
-
-
-def run_cli(args, capsys):
-    code = main([str(a) for a in args])
-    captured = capsys.readouterr()
-    assert_contract(code, captured.err)
-    return code, captured.out, captured.err
+from test_fuzz import snapshot
+from test_hardening import FAST, TINY_VIDEO, run_cli
 
 
 @pytest.fixture
