@@ -1,6 +1,6 @@
 """PNG figures of a run, after the paper's Figs. ``plot1`` and ``plot2``.
 
-* ``trajectory.png``: actual plane, fence, controller fence (if shrunk), orbit, path.
+* ``trajectory.png``: actual plane, fence, controller fence (if shrunk), path, orbit on top.
 * ``transformed.png``: transformed plane, the concentric images f(C), f(C') and rho(t).
 * ``errors.png``: |e| (eq. ``error``) and |E| against time, with delta_T.
 * ``commands.png``: omega and both wheel speeds against time, with the wheel limit.
@@ -23,6 +23,10 @@ from geofence_mujoco.core.geometry import Circle
 FENCE_COLOR = "#d62728"
 ORBIT_COLOR = "#2ca02c"
 PATH_COLOR = "#1f77b4"
+PATH_WIDTH = 0.9
+"""Line width of the robot's path [pt]: under the orbit's, which is drawn on top."""
+PATH_ALPHA = 0.6
+"""Opacity of the path [-]: laps that converged onto the orbit leave it visible."""
 DPI = 110
 
 
@@ -32,39 +36,57 @@ def _circle(ax, circle_points: np.ndarray, color: str, label: str, style: str = 
 
 def plot_run(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
     """Write the four figures into ``out_dir`` and return their paths."""
-    geo = scenario.geometry
-    fence = Circle(geo.fence.center, geo.fence.radius)
-    orbit = Circle(geo.orbit.center, geo.orbit.radius)
-    written = []
+    figures = {
+        "trajectory.png": trajectory_figure(scenario, law, cols),
+        "transformed.png": transformed_figure(scenario, law, cols),
+        "errors.png": errors_figure(law, cols),
+        "commands.png": commands_figure(scenario, cols),
+    }
+    return [_save(fig, out_dir / name) for name, fig in figures.items()]
 
+
+def trajectory_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray]):
+    """The actual plane: fence, the controller's fence if shrunk, the path, and the orbit on top.
+
+    The path is thin and translucent and the orbit is drawn above it, so a converged path
+    does not hide the circle it converged to.
+    """
+    geo = scenario.geometry
     fig, ax = plt.subplots(figsize=(6, 6))
-    _circle(ax, fence.points(), FENCE_COLOR, "geofence C'")
+    _circle(ax, Circle(geo.fence.center, geo.fence.radius).points(), FENCE_COLOR, "geofence C'")
     if scenario.controller.fence_margin > 0.0:
         _circle(ax, law.geometry.fence.points(), FENCE_COLOR, "fence used by the controller", "--")
-    _circle(ax, orbit.points(), ORBIT_COLOR, "desired orbit C")
-    ax.plot(cols["x"], cols["y"], color=PATH_COLOR, lw=1.0, label="robot (true)")
-    ax.plot(cols["x"][0], cols["y"][0], "o", color="k", ms=5, label="start")
+    ax.plot(cols["x"], cols["y"], color=PATH_COLOR, lw=PATH_WIDTH, alpha=PATH_ALPHA, label="robot (true)")
+    orbit = Circle(geo.orbit.center, geo.orbit.radius).points()
+    ax.plot(orbit.real, orbit.imag, ":", color=ORBIT_COLOR, lw=1.6, label="desired orbit C", zorder=3)
+    ax.plot(cols["x"][0], cols["y"][0], "o", color="k", ms=5, label="start", zorder=4)
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(f"{scenario.name}: actual plane")
     ax.legend(loc="upper right", fontsize=8)
-    written.append(_save(fig, out_dir / "trajectory.png"))
+    return fig
 
+
+def transformed_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray]):
+    """The transformed plane: the concentric images f(C), f(C') and rho(t)."""
     fig, ax = plt.subplots(figsize=(6, 6))
-    angle = np.linspace(0.0, 2.0 * np.pi, 256)
-    unit = np.exp(1j * angle)
+    unit = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 256))
     _circle(ax, law.geometry.fence_image_radius * unit, FENCE_COLOR, "f(C')")
-    _circle(ax, law.geometry.orbit_image_radius * unit, ORBIT_COLOR, "f(C)")
-    ax.plot(cols["rho_x"], cols["rho_y"], color=PATH_COLOR, lw=1.0, label="rho(t)")
-    ax.plot(cols["rho_x"][0], cols["rho_y"][0], "o", color="k", ms=5, label="start")
+    ax.plot(cols["rho_x"], cols["rho_y"], color=PATH_COLOR, lw=PATH_WIDTH, alpha=PATH_ALPHA, label="rho(t)")
+    image = law.geometry.orbit_image_radius * unit
+    ax.plot(image.real, image.imag, ":", color=ORBIT_COLOR, lw=1.6, label="f(C)", zorder=3)
+    ax.plot(cols["rho_x"][0], cols["rho_y"][0], "o", color="k", ms=5, label="start", zorder=4)
     ax.set_aspect("equal")
     ax.set_xlabel("Re rho")
     ax.set_ylabel("Im rho")
     ax.set_title(f"transformed plane, alpha = {law.geometry.alpha:.4g} ({scenario.controller.root} root)")
     ax.legend(loc="upper right", fontsize=8)
-    written.append(_save(fig, out_dir / "transformed.png"))
+    return fig
 
+
+def errors_figure(law: MobiusLaw, cols: dict[str, np.ndarray]):
+    """|e| (eq. ``error``) and |E| against time, with delta_T."""
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     ax1.plot(cols["t"], cols["e_abs"], color=PATH_COLOR)
     ax1.set_ylabel("|e| [m]")
@@ -75,8 +97,12 @@ def plot_run(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray], ou
     ax2.set_ylabel("|E|")
     ax2.set_xlabel("t [s]")
     ax2.legend(fontsize=8)
-    written.append(_save(fig, out_dir / "errors.png"))
+    return fig
 
+
+def commands_figure(scenario: Scenario, cols: dict[str, np.ndarray]):
+    """omega and both wheel speeds against time, with the wheel-speed limit (when finite)."""
+    geo = scenario.geometry
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     ax1.plot(cols["t"], cols["omega_cmd"], color=PATH_COLOR)
     ax1.axhline(
@@ -90,13 +116,14 @@ def plot_run(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray], ou
     limit = scenario.robot.dimensions.wheel_speed_limit_mps
     ax2.plot(cols["t"], cols["v_left_mps"], label="left", lw=1.0)
     ax2.plot(cols["t"], cols["v_right_mps"], label="right", lw=1.0)
-    for sign in (1, -1):
-        ax2.axhline(sign * limit, color=FENCE_COLOR, ls="--", lw=0.8)
+    if np.isfinite(limit):
+        for sign in (1, -1):
+            label = f"wheel-speed limit ±{limit:g} m/s" if sign > 0 else None
+            ax2.axhline(sign * limit, color=FENCE_COLOR, ls="--", lw=0.8, label=label)
     ax2.set_ylabel("wheel speed [m/s]")
     ax2.set_xlabel("t [s]")
     ax2.legend(fontsize=8)
-    written.append(_save(fig, out_dir / "commands.png"))
-    return written
+    return fig
 
 
 def _save(fig, path: Path) -> Path:

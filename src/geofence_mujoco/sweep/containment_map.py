@@ -59,6 +59,9 @@ MAX_HEADINGS = 3600
 MAX_SEEDS = 10_000
 PILOT_STEPS = 50
 """Control steps of the pilot chunk [-]."""
+MAP_LEGEND_HEIGHT = 0.035
+"""Share of the figure's height below the panels kept for the legend [-]: the legend sits
+under the panels, where it covers no grid cell."""
 
 
 def _count(flag: str, value: int, low: int, high: int) -> int:
@@ -326,7 +329,8 @@ def _plot(plan: MapPlan, maps: dict[str, Any], robust, paper, path: Path) -> Non
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-    axes.flat[0].legend(loc="lower right", fontsize=8)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9, frameon=False)
     s = plan.scenario
     fig.suptitle(
         f"{s.name}: {plural(plan.headings_rad.size, 'heading')} x "
@@ -335,7 +339,7 @@ def _plot(plan: MapPlan, maps: dict[str, Any], robust, paper, path: Path) -> Non
         f"{s.geometry.orbit.direction}; pole at ({pole.real:.3g}, {pole.imag:.3g})",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, MAP_LEGEND_HEIGHT, 1.0, 1.0))
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.sweep.grid import cells
 from geofence_mujoco.sweep.plan import SweepPlan
 
@@ -41,7 +40,7 @@ def plot_sweep(plan: SweepPlan, rows: Sequence[dict[str, Any]], out_dir: Path) -
     import matplotlib.pyplot as plt
 
     written = [_margin_histogram(plt, plan, rows, out_dir / "margin_hist.png")]
-    written.append(_start_map(plt, plan.runs[0].scenario, rows, out_dir / "start_map.png"))
+    written.append(_start_map(plt, plan, rows, out_dir / "start_map.png"))
     return written
 
 
@@ -84,8 +83,9 @@ def _series(plan: SweepPlan, ran: Sequence[dict[str, Any]]) -> list[tuple[str, n
     return out
 
 
-def _start_map(plt, scenario: Scenario, rows: Sequence[dict[str, Any]], path: Path) -> Path:
+def _start_map(plt, plan: SweepPlan, rows: Sequence[dict[str, Any]], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    scenario = plan.runs[0].scenario
     angle = np.linspace(0.0, 2.0 * np.pi, 361)
     geo = scenario.geometry
     for circle, color, label in ((geo.fence, FENCE_COLOR, "geofence"), (geo.orbit, ORBIT_COLOR, "orbit")):
@@ -108,9 +108,22 @@ def _start_map(plt, scenario: Scenario, rows: Sequence[dict[str, Any]], path: Pa
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("start positions by outcome")
+    ax.set_title(start_map_title(plan.spec.paired, rows), fontsize=10)
     ax.legend(loc="upper right", fontsize=8)
     return _save(plt, fig, path)
+
+
+def start_map_title(paired: bool, rows: Sequence[dict[str, Any]]) -> str:
+    """The start map's title: how many runs from how many distinct starts, and why they repeat.
+
+    In a paired sweep sample j of every grid cell has the same start, so the map shows each
+    start once for all the cells that ran it.
+    """
+    starts = len({(r["robot.start.x"], r["robot.start.y"]) for r in rows})
+    title = f"start positions by outcome: {len(rows)} runs from {starts} distinct starts"
+    if paired and starts < len(rows):
+        title += "\n(paired sweep: every grid cell runs the same starts; markers overlap)"
+    return title
 
 
 def _save(plt, fig, path: Path) -> Path:
