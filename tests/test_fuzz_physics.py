@@ -240,3 +240,10 @@ def test_empty_section_means_every_default(write_scenario):
     with pytest.raises(ConfigError) as info:
         load_scenario(write_scenario(data))
     assert info.value.field == "controller.kappa"
+
+
+def test_check_warns_about_a_body_that_cannot_fit_between_orbit_and_fence():
+    wide = a_priori(_khepera("robot.body_radius=1.5"))
+    assert any("crosses the fence at the start" in w for w in wide.robot_warnings)
+    assert any("does not fit in the" in w and "gap" in w for w in wide.robot_warnings)
+    assert not any("body disc" in w for w in a_priori(_khepera()).robot_warnings)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SCENARIOS, scenario_dict
+from conftest import REPO, SCENARIOS, scenario_dict
 from geofence_mujoco.cli import map as map_cli
 from geofence_mujoco.cli import sweep as command
 from geofence_mujoco.config.schema import MAX_SEED
@@ -363,3 +363,10 @@ def test_a_base_that_is_a_folder_is_named_as_a_folder(tmp_path, capsys):
     assert command.main([str(sweep), "--check"]) == 2
     err = capsys.readouterr().err
     assert "base = 'folder'" in err and "is not a regular file" in err and "not found" not in err
+
+
+def test_check_refuses_an_executor_the_sweep_would_refuse(capsys):
+    argv = [str(REPO / "sweeps" / "containment.yaml"), "--set", "samples=1", "--executor", "batch"]
+    assert command.main([*argv, "--check"]) == 2
+    err = capsys.readouterr().err
+    assert "--executor" in err and "physics" in err

@@ -10,11 +10,11 @@ The public API (README "Python API")::
     result = gm.run(gm.load_scenario("scenarios/khepera_experiment.yaml"))
 """
 
-import os
+import os as _os
 
 __version__ = "0.3.0"
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose otherwise
+_os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering unless the user chose otherwise
 
 from geofence_mujoco.api import check, load_scenario, run
 from geofence_mujoco.config.schema import Scenario

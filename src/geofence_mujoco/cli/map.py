@@ -22,7 +22,7 @@ from geofence_mujoco.cli import options
 from geofence_mujoco.cli.guard import on_interrupt
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.errors import ConfigError, InfeasibleStartError, Judged, judged_exit_code
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError, Judged, judged_exit_code, plural
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import MAPS_ROOT, check_out_dir
 from geofence_mujoco.sweep import batch
@@ -34,7 +34,6 @@ from geofence_mujoco.sweep.containment_map import (
     estimate_s,
     kinematic_twin,
     plan_map,
-    plural,
     run_map,
     window_maps,
     write_map,
@@ -136,7 +135,8 @@ def _simulate(plan: MapPlan, client, show: bool) -> tuple[dict[str, Any], tuple,
     """The maps, the window maps and the wall time [s], after announcing the work on stderr."""
     s = plan.scenario
     print(
-        f"map {s.name}: {int(plan.inside.sum())} starts x {plural(plan.headings_rad.size, 'heading')} x "
+        f"map {s.name}: {plural(int(plan.inside.sum()), 'start')} x "
+        f"{plural(plan.headings_rad.size, 'heading')} x "
         f"{plural(plan.seeds.size, 'seed')} = {plan.n_runs} runs of {s.n_control_steps} steps; "
         f"about {estimate_s(plan):.0f} s in this process" + (" (on Dask: less)" if client else ""),
         file=sys.stderr,

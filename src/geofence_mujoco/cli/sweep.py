@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 
 from geofence_mujoco.cli import options
 from geofence_mujoco.cli.guard import on_interrupt
-from geofence_mujoco.errors import EXIT_OK, ConfigError, InterruptedCommandError
+from geofence_mujoco.errors import EXIT_OK, ConfigError, InterruptedCommandError, plural
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import SWEEPS_ROOT
 from geofence_mujoco.runs.resources import PLAN_ANNOUNCE_S, check_plan_budget, check_workers, describe_need
@@ -100,14 +100,15 @@ def sweep(args: argparse.Namespace) -> int:
         plan = plan_sweep(spec, on_run=_plan_bar(spec.n_runs, show))
         out_dir = args.out if args.out is not None else SWEEPS_ROOT / spec.name
         saved = ResultStore(out_dir).check(plan.digest, args.restart)
+        kind = resolve_executor(args.executor, [run.scenario for run in plan.runs if run.infeasible is None])
         if args.check:
             print(
-                f"{spec.name}: {len(plan.runs)} runs ({spec.n_cells} cells x {spec.samples} samples), "
+                f"{spec.name}: {len(plan.runs)} runs ({plural(spec.n_cells, 'cell')} x "
+                f"{plural(spec.samples, 'sample')}), "
                 f"{plan.n_infeasible} infeasible samples, {saved} already saved in {out_dir}; "
                 f"digest {plan.digest[:16]}"
             )
             return EXIT_OK
-        kind = resolve_executor(args.executor, [run.scenario for run in plan.runs if run.infeasible is None])
         executor = make_executor(kind, workers, args.scheduler)
     try:
         outcome = _execute(args, plan, out_dir, executor, show)

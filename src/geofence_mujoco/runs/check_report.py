@@ -32,14 +32,38 @@ KAPPA_NOTE = (
 )
 
 
+def body_warnings(scenario: Scenario) -> list[str]:
+    """What ``check`` can tell in advance about the body disc (``body_contained``), on either
+    backend: a body that crosses the fence line at the start, or that cannot fit between the
+    orbit and the fence, where the robot is meant to settle."""
+    geo, radius = scenario.geometry, scenario.robot.dimensions.body_radius_m
+    fence_c = complex(*geo.fence.center)
+    gap = geo.fence.radius - abs(fence_c - complex(*geo.orbit.center)) - geo.orbit.radius
+    start = scenario.robot.start
+    start_margin = geo.fence.radius - abs(complex(start.x, start.y) - fence_c)
+    warnings = []
+    if radius >= start_margin:
+        warnings.append(
+            f"the body disc (radius {radius:g} m) crosses the fence at the start, {start_margin:.3g} m "
+            "inside it: body_contained will be false from the first step"
+        )
+    if radius >= gap:
+        warnings.append(
+            f"the body disc (radius {radius:g} m) does not fit in the {gap:.3g} m gap between the orbit "
+            "and the fence: on the orbit it crosses the fence (body_contained false)"
+        )
+    return warnings
+
+
 def robot_warnings(scenario: Scenario) -> list[str]:
-    """What ``check`` can tell in advance about the physics robot: a turn on the orbit whose
-    sideways acceleration v^2 / r_d tips it over a wheel or makes its wheels slide."""
+    """What ``check`` can tell in advance about the robot: its body against the fence
+    (:func:`body_warnings`), and on physics a turn on the orbit whose sideways acceleration
+    v^2 / r_d tips it over a wheel or makes its wheels slide."""
     if scenario.backend != "physics":
-        return []
+        return body_warnings(scenario)
     dims = scenario.robot.dimensions
     accel = scenario.robot.speed**2 / scenario.geometry.orbit.radius
-    warnings = []
+    warnings = body_warnings(scenario)
     if accel >= tip_accel_mps2(dims):
         warnings.append(
             f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the robot tips "

@@ -171,7 +171,7 @@ class CheckResult(_Result):
     estimate_time_s: float = _key("estimated run time without video [s]")
     estimate_memory_bytes: int = _key("estimated peak memory [bytes]")
     robot_warnings: tuple[str, ...] = _key(
-        "what the physics robot cannot do in this scenario (tip over, slide), known in advance",
+        "what the robot cannot do here, known in advance (a body crossing the fence; on physics: tip, slide)",
         default=(),
     )
 

@@ -43,6 +43,7 @@ from geofence_mujoco.core.feasibility import heading_window, near_pole_reason
 from geofence_mujoco.errors import (
     ConfigError,
     InfeasibleStartError,
+    plural,
 )
 from geofence_mujoco.runs.output import atomic_directory, unwritable
 from geofence_mujoco.runs.resources import check_map_budget
@@ -342,8 +343,3 @@ def _plot(plan: MapPlan, maps: dict[str, Any], robust, paper, path: Path) -> Non
     fig.tight_layout(rect=(0.0, MAP_LEGEND_HEIGHT, 1.0, 1.0))
     fig.savefig(path, dpi=100)
     plt.close(fig)
-
-
-def plural(count: int, noun: str) -> str:
-    """``1 heading``, ``2 headings``."""
-    return f"{count} {noun}" if count == 1 else f"{count} {noun}s"
