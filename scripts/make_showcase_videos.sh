@@ -19,6 +19,17 @@ VIDEOS="${SHOWCASE_VIDEOS:-videos}"
 RUNS="${SHOWCASE_RUNS:-runs/showcase}"
 mkdir -p "$VIDEOS"
 
+# --video replaces only a video this tool tagged as its own. The tracked showcase files made
+# before videos were tagged are the repository's: remove one only while git holds it unchanged.
+release_tracked() {
+  if git ls-files --error-unmatch "$1" >/dev/null 2>&1 && git diff --quiet -- "$1"; then
+    rm -f "$1"
+  fi
+}
+for name in khepera_experiment khepera_saturation_stress khepera_general_cw compare_baseline; do
+  release_tracked "$VIDEOS/$name.mp4"
+done
+
 for name in khepera_experiment khepera_saturation_stress khepera_general_cw; do
   "$TOOL" run "scenarios/$name.yaml" --out "$RUNS/$name" --video "$VIDEOS/$name.mp4" "$@"
 done

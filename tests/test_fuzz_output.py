@@ -33,6 +33,7 @@ from geofence_mujoco.runs.output import (
 )
 from geofence_mujoco.runs.output import SWEEPS_ROOT as SWEEP_ROOT
 from geofence_mujoco.runs.runner import RUN_PRODUCTS, run_scenario
+from geofence_mujoco.video.encode import written_by_this_tool
 from test_fuzz import snapshot
 from test_hardening import FAST, TINY_VIDEO, run_cli
 
@@ -392,3 +393,21 @@ def test_a_swap_that_fails_restores_the_previous_run(scenario_file, run_folder, 
     assert snapshot(run_folder) == before
     assert sorted(p.name for p in run_folder.parent.iterdir()) == ["r1", "scenario.yaml"]
     assert clean_leftovers(run_folder.parent) == []
+
+
+@pytest.mark.slow
+def test_video_flag_never_replaces_a_file_of_the_users(scenario_file, tmp_path, capsys):
+    mine = tmp_path / "my.mp4"
+    mine.write_bytes(b"precious")
+    code, _, err = run_cli(
+        ["run", scenario_file, "--out", tmp_path / "r1", "--video", mine, *TINY_VIDEO], capsys
+    )
+    assert code == 2 and "--video" in err and "did not write" in err
+    assert mine.read_bytes() == b"precious" and not (tmp_path / "r1").exists()
+    ours = tmp_path / "ours.mp4"
+    for out in ("r2", "r3"):  # the second run replaces the video the first one wrote
+        code, _, err = run_cli(
+            ["run", scenario_file, "--out", tmp_path / out, "--video", ours, *TINY_VIDEO], capsys
+        )
+        assert code == 0, err
+    assert written_by_this_tool(ours)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, SCENARIOS, scenario_dict
+from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli import map as map_cli
 from geofence_mujoco.cli import sweep as command
 from geofence_mujoco.config.schema import MAX_SEED

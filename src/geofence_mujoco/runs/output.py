@@ -338,10 +338,15 @@ def check_creatable(folder: Path, flag: str, shown: str) -> None:
 
 
 def check_video_path(video: str | os.PathLike[str]) -> Path:
-    """A ``--video`` path that may be written: ends in .mp4, is a regular file or new.
+    """A ``--video`` path that may be written: ends in .mp4, and is new or a video this tool wrote.
+
+    An existing file is replaced only if it carries this tool's MP4 tag
+    (:func:`geofence_mujoco.video.encode.written_by_this_tool`): a file of the user's is never
+    overwritten.
 
     Raises:
-        OutputError: another suffix, an existing folder or link, or an unwritable place.
+        OutputError: another suffix, an existing folder, link or file of the user's, or an
+            unwritable place.
     """
     text = os.fspath(video)
     path = Path(text)
@@ -350,6 +355,14 @@ def check_video_path(video: str | os.PathLike[str]) -> Path:
     path = resolve_dots(path)
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise OutputError("--video", text, "exists and is not a regular file; give a file name")
+    from geofence_mujoco.video.encode import written_by_this_tool
+
+    if path.exists() and not written_by_this_tool(path):
+        raise OutputError(
+            "--video",
+            text,
+            "is an existing file this tool did not write; it is never replaced: give a new name",
+        )
     check_creatable(path.parent, "--video", text)
     check_name_length(path, "--video", text)
     return path

@@ -31,6 +31,9 @@ X264_OPTIONS = {
 ``veryfast`` encodes a 720p frame in ~5 ms here."""
 
 CONTAINER_OPTIONS = {"movflags": "+faststart"}
+TOOL_COMMENT = "geofence-mujoco"
+"""The MP4 ``comment`` tag of every H.264 video this tool writes: ``--video PATH`` replaces an
+existing file only if it carries it (:func:`written_by_this_tool`)."""
 
 FPS_MAX_DENOMINATOR = 1001
 """Largest frame-rate denominator [-]: 29.97 fps becomes 30000/1001."""
@@ -43,6 +46,17 @@ AVCOL_RANGE_MPEG = 1
 ``COLOR_RGB2YUV_I420`` produces."""
 
 FALLBACK_FOURCC = "mp4v"
+
+
+def written_by_this_tool(path: Path) -> bool:
+    """Whether ``path`` is an MP4 whose ``comment`` tag says this tool wrote it (False if unreadable)."""
+    try:
+        import av
+
+        with av.open(str(path)) as container:
+            return container.metadata.get("comment") == TOOL_COMMENT
+    except Exception:  # any file that PyAV cannot read as a tagged MP4 is not ours
+        return False
 
 
 def rgb_to_i420(frame_rgb: np.ndarray) -> np.ndarray:
@@ -125,6 +139,7 @@ class VideoWriter:
             import av
 
             self._container = av.open(str(self._tmp), "w", format="mp4", options=CONTAINER_OPTIONS)
+            self._container.metadata["comment"] = TOOL_COMMENT
             self._stream = open_h264_stream(self._container, width, height, fps, quality)
             self.codec, self.pix_fmt = "h264", PIX_FMT
         else:
