@@ -52,15 +52,26 @@ def _top(path: Path) -> str:
 
 
 def _imports(path: Path) -> list[str]:
-    """Every absolute module name ``path`` imports (``from a.b import c`` gives ``a.b`` and ``a.b.c``)."""
+    """Every module name ``path`` imports, relative imports resolved against its package
+    (``from a.b import c`` gives ``a.b`` and ``a.b.c``)."""
     names = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
             names += [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.append(node.module)
-            names += [f"{node.module}.{alias.name}" for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            module = _absolute(path, node.module, node.level)
+            names.append(module)
+            names += [f"{module}.{alias.name}" for alias in node.names]
     return names
+
+
+def _absolute(path: Path, module: str | None, level: int) -> str:
+    """The absolute name of ``from <level dots><module> import ...`` written in ``path``."""
+    if level == 0:
+        return module or ""
+    package = ["geofence_mujoco", *path.relative_to(PACKAGE).parent.parts]
+    base = package[: len(package) - (level - 1)]
+    return ".".join([*base, module] if module else base)
 
 
 def test_every_module_has_a_layer():
@@ -100,3 +111,5 @@ def test_the_checker_sees_an_upward_import(tmp_path):
     names = _imports(bad)
     assert _layer_of(names[0].split(".")[1]) > _layer_of("core")
     assert {n.split(".")[0] for n in names} & CORE_FORBIDDEN == {"mujoco"}
+    assert _absolute(PACKAGE / "core" / "control.py", "runs", 2) == "geofence_mujoco.runs"
+    assert _absolute(PACKAGE / "core" / "control.py", "geometry", 1) == "geofence_mujoco.core.geometry"
