@@ -56,15 +56,9 @@ def trajectory_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.nda
     _circle(ax, Circle(geo.fence.center, geo.fence.radius).points(), FENCE_COLOR, "geofence C'")
     if scenario.controller.fence_margin > 0.0:
         _circle(ax, law.geometry.fence.points(), FENCE_COLOR, "fence used by the controller", "--")
-    ax.plot(cols["x"], cols["y"], color=PATH_COLOR, lw=PATH_WIDTH, alpha=PATH_ALPHA, label="robot (true)")
     orbit = Circle(geo.orbit.center, geo.orbit.radius).points()
-    ax.plot(orbit.real, orbit.imag, ":", color=ORBIT_COLOR, lw=1.6, label="desired orbit C", zorder=3)
-    ax.plot(cols["x"][0], cols["y"][0], "o", color="k", ms=5, label="start", zorder=4)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(f"{scenario.name}: actual plane")
-    ax.legend(loc="upper right", fontsize=8)
+    _path_under_orbit(ax, cols["x"], cols["y"], "robot (true)", orbit, "desired orbit C")
+    _plane_labels(ax, ("x [m]", "y [m]"), f"{scenario.name}: actual plane")
     return fig
 
 
@@ -73,16 +67,29 @@ def transformed_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.nd
     fig, ax = plt.subplots(figsize=(6, 6))
     unit = np.exp(1j * np.linspace(0.0, 2.0 * np.pi, 256))
     _circle(ax, law.geometry.fence_image_radius * unit, FENCE_COLOR, "f(C')")
-    ax.plot(cols["rho_x"], cols["rho_y"], color=PATH_COLOR, lw=PATH_WIDTH, alpha=PATH_ALPHA, label="rho(t)")
-    image = law.geometry.orbit_image_radius * unit
-    ax.plot(image.real, image.imag, ":", color=ORBIT_COLOR, lw=1.6, label="f(C)", zorder=3)
-    ax.plot(cols["rho_x"][0], cols["rho_y"][0], "o", color="k", ms=5, label="start", zorder=4)
-    ax.set_aspect("equal")
-    ax.set_xlabel("Re rho")
-    ax.set_ylabel("Im rho")
-    ax.set_title(f"transformed plane, alpha = {law.geometry.alpha:.4g} ({scenario.controller.root} root)")
-    ax.legend(loc="upper right", fontsize=8)
+    _path_under_orbit(
+        ax, cols["rho_x"], cols["rho_y"], "rho(t)", law.geometry.orbit_image_radius * unit, "f(C)"
+    )
+    title = f"transformed plane, alpha = {law.geometry.alpha:.4g} ({scenario.controller.root} root)"
+    _plane_labels(ax, ("Re rho", "Im rho"), title)
     return fig
+
+
+def _path_under_orbit(
+    ax, x: np.ndarray, y: np.ndarray, label: str, orbit: np.ndarray, orbit_label: str
+) -> None:
+    """A thin translucent path, its start, and the orbit (complex points) dotted on top of it."""
+    ax.plot(x, y, color=PATH_COLOR, lw=PATH_WIDTH, alpha=PATH_ALPHA, label=label)
+    ax.plot(orbit.real, orbit.imag, ":", color=ORBIT_COLOR, lw=1.6, label=orbit_label, zorder=3)
+    ax.plot(x[0], y[0], "o", color="k", ms=5, label="start", zorder=4)
+
+
+def _plane_labels(ax, axis_labels: tuple[str, str], title: str) -> None:
+    ax.set_aspect("equal")
+    ax.set_xlabel(axis_labels[0])
+    ax.set_ylabel(axis_labels[1])
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize=8)
 
 
 def errors_figure(law: MobiusLaw, cols: dict[str, np.ndarray]):
