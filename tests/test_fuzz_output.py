@@ -184,6 +184,14 @@ def test_default_run_folders_never_are_the_sweep_or_map_root(name):
     assert default_out("khepera") == Path("runs") / "khepera"
 
 
+@pytest.mark.parametrize("name", ["x", "X-Compare", "x-compare", "x-compare-compare", "sweeps"])
+def test_a_run_never_lands_in_another_scenarios_comparison_folder(name):
+    run_folder = default_out(name)
+    others = {str(default_out(stem, "-compare")).casefold() for stem in ("x", "X", "x-compare", "sweeps")}
+    assert str(run_folder).casefold() not in others
+    assert default_out("x-compare") == Path("runs") / "x-compare-run"
+
+
 def test_a_scenario_named_sweeps_runs_beside_the_sweep_root(write_scenario, tmp_path, monkeypatch, capsys):
     path = write_scenario({k: v for k, v in scenario_dict().items() if k != "name"})
     named = path.with_name("sweeps.yaml")

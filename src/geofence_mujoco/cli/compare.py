@@ -9,7 +9,7 @@ from geofence_mujoco.cli.console import announce
 from geofence_mujoco.cli.run import refuse_contradicting_video
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import judged_exit_code
-from geofence_mujoco.runs.output import check_out_dir, default_out
+from geofence_mujoco.runs.output import COMPARE_SUFFIX, check_out_dir, default_out
 
 SUMMARY = "run two variants from the same start, side-by-side video"
 
@@ -48,7 +48,7 @@ def compare(args: argparse.Namespace) -> int:
     second = load_scenario(args.source, [*args.overrides, *(args.against or DEFAULT_AGAINST)])
     for scenario in (first, second):
         announce(scenario, video=not args.no_video)
-    out_dir = check_out_dir(args.out if args.out is not None else default_out(first.name, "-compare"))
+    out_dir = check_out_dir(args.out if args.out is not None else default_out(first.name, COMPARE_SUFFIX))
     comparison = run_comparison(
         first, second, out_dir, video=not args.no_video, video_path=args.video, progress=args.progress
     )

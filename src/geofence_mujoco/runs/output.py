@@ -74,19 +74,24 @@ SWEEPS_ROOT = RUNS_ROOT / "sweeps"
 """Where ``sweep`` writes by default (``runs/sweeps/<name>/``)."""
 MAPS_ROOT = RUNS_ROOT / "maps"
 """Where ``map`` writes by default (``runs/maps/<name>/``)."""
+COMPARE_SUFFIX = "-compare"
+"""Appended to the scenario's name for the default folder of ``compare``."""
 RESERVED_SUFFIX = "-run"
 """Appended to a default run folder whose name is that of the default sweep or map root."""
 
 
 def default_out(name: str, suffix: str = "") -> Path:
-    """The default folder of ``run`` (``suffix`` empty) or ``compare`` (``-compare``) for scenario ``name``.
+    """The default folder of ``run`` (``suffix`` empty) or ``compare`` (:data:`COMPARE_SUFFIX`).
 
-    ``runs/<name><suffix>``, except where that is the default sweep root (:data:`SWEEPS_ROOT`)
-    or map root (:data:`MAPS_ROOT`), compared the way a case-insensitive file system would;
-    then :data:`RESERVED_SUFFIX` is appended, so that the default roots never nest into each other.
+    ``runs/<name><suffix>``, except where that is the default sweep root (:data:`SWEEPS_ROOT`),
+    the map root (:data:`MAPS_ROOT`), or, for a run, a name ending in :data:`COMPARE_SUFFIX`
+    (the default folder of another scenario's comparison), compared the way a case-insensitive
+    file system would; then :data:`RESERVED_SUFFIX` is appended, so that the default folders of
+    runs, comparisons, sweeps and maps never land in each other.
     """
     folder = f"{name}{suffix}"
-    if _fold(folder) in {_fold(SWEEPS_ROOT.name), _fold(MAPS_ROOT.name)}:
+    reserved = _fold(folder) in {_fold(SWEEPS_ROOT.name), _fold(MAPS_ROOT.name)}
+    if reserved or (not suffix and _fold(folder).endswith(COMPARE_SUFFIX)):
         folder += RESERVED_SUFFIX
     return RUNS_ROOT / folder
 
