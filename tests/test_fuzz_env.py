@@ -135,7 +135,11 @@ def test_the_shield_still_refuses_an_action_of_the_wrong_size():
     shield.reset(seed=0)
     with pytest.raises(ConfigError, match="action"):
         shield.step([0.0, math.nan])
+    for wrong in (None, [[0.1]], "x"):
+        with pytest.raises(ConfigError, match="action"):
+            shield.step(wrong)
     assert shield.nonfinite_actions == 0
+    shield.step(0.1)  # a bare number is the one-element omega action
 
 
 def test_the_bare_env_still_refuses_a_nonfinite_action_before_the_plant_moves():

@@ -282,12 +282,18 @@ class GeofenceEnv(gym.Env):
         raise InfeasibleStartError(f"no feasible start found in {MAX_START_DRAWS} draws inside the fence")
 
     def _action_values(self, action: Any) -> list[float] | None:
-        """The action's numbers, or None if it is not as many numbers as the action box has."""
+        """The action's numbers, or None if it is not of the action box's shape (a bare number
+        stands for a one-element box; None is no action)."""
+        if action is None:
+            return None
         try:
-            values = np.asarray(action, dtype=float).ravel().tolist()
+            array = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
             return None
-        return values if len(values) == self.action_space.shape[0] else None
+        shape = self.action_space.shape
+        if array.shape != shape and not (array.shape == () and shape == (1,)):
+            return None
+        return array.ravel().tolist()
 
     def is_nonfinite_action(self, action: Any) -> bool:
         """Whether ``action`` has the action box's size but a NaN or infinite value in it."""
