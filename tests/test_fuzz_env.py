@@ -259,3 +259,14 @@ def test_run_check_and_the_env_take_a_scenario_mapping():
     assert GeofenceEnv(env_data).max_episode_steps == 5
     with pytest.raises(ConfigError, match=r"^scenario = 5"):
         GeofenceEnv(5)
+
+
+def test_a_summary_is_rebuilt_only_from_a_mapping_with_its_keys():
+    summary = gm.run(gm.load_scenario(str(SCENARIOS / "paper_example1_small_root.yaml"), ["duration=1"]))
+    data = summary.summary.to_dict()
+    assert gm.RunSummary.from_dict(data).to_dict() == data
+    with pytest.raises(gm.ConfigError, match="must be a mapping"):
+        gm.RunSummary.from_dict(5)
+    partial = {k: v for k, v in data.items() if k != "contained"}
+    with pytest.raises(gm.ConfigError, match="lacks the RunSummary keys contained"):
+        gm.RunSummary.from_dict(partial)

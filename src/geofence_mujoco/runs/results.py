@@ -9,6 +9,7 @@ JSON mapping; keys marked optional are left out while they are None.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -18,6 +19,7 @@ import numpy as np
 from geofence_mujoco.config.schema import Backend
 from geofence_mujoco.core.control import Direction
 from geofence_mujoco.core.geometry import Root
+from geofence_mujoco.errors import ConfigError
 
 Status = Literal["ok", "simulation_error"]
 """``ok``: the loop ran to the end; ``simulation_error``: it stopped early (see ``error``)."""
@@ -45,14 +47,31 @@ class _Result:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Any:
-        """Rebuild from :meth:`to_dict` output (e.g. a ``summary.json`` read back)."""
-        names = {f.metadata["json"] or f.name: f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+        """Rebuild from :meth:`to_dict` output (e.g. a ``summary.json`` read back).
+
+        Raises:
+            ConfigError: ``data`` is not a mapping, or lacks required keys (named).
+        """
+        if not isinstance(data, Mapping):
+            raise ConfigError("data", data, f"must be a mapping of {cls.__name__} keys (as to_dict gives)")
+        fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+        names = {f.metadata["json"] or f.name: f.name for f in fields}
+        required = [k for k, f in zip(names, fields, strict=True) if _required(f)]
+        missing = [k for k in required if k not in data]
+        if missing:
+            raise ConfigError(
+                "data", f"{len(data)} keys", f"lacks the {cls.__name__} keys {', '.join(missing)}"
+            )
         return cls(**{names[k]: v for k, v in data.items() if k in names})
 
     @classmethod
     def key_docs(cls) -> list[tuple[str, str]]:
         """(key, description) of every field, for the README's tables."""
         return [(f.metadata["json"] or f.name, f.metadata["doc"]) for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+
+
+def _required(f: dataclasses.Field) -> bool:
+    return f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
 
 
 def _plain(value: Any) -> Any:
