@@ -17,11 +17,8 @@ from geofence_mujoco.errors import Judged
 from geofence_mujoco.progress import progress_bar, wants_progress
 from geofence_mujoco.runs.output import (
     atomic_directory,
-    check_beside_products,
-    check_out_dir,
-    check_video_path,
     place_file,
-    video_destination,
+    plan_output,
 )
 from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.runs.runlog import write_json
@@ -78,15 +75,11 @@ def run_comparison(
     """
     show = wants_progress(progress)
     want_video = video and first.video.enabled
-    out_dir = check_out_dir(out_dir)
-    if video_path is not None:
-        video_path = check_video_path(video_path)
-    rel_video, external_video = video_destination(video_path, first.video.path, out_dir, DEFAULT_VIDEO)
     labels = variant_labels(first, second)
-    if want_video:
-        flag, shown = ("video.path", first.video.path) if video_path is None else ("--video", video_path)
-        check_beside_products(rel_video, compare_products(labels), flag, shown)
-    with atomic_directory(out_dir) as staging:
+    plan = plan_output(
+        out_dir, video_path, first.video.path, DEFAULT_VIDEO, compare_products(labels), video=want_video
+    )
+    with atomic_directory(plan.out_dir) as staging:
         sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
         report = {
             "scenario": first.name,
@@ -99,13 +92,13 @@ def run_comparison(
             (staging / label).mkdir()
             write_run_folder(sim, staging / label)
         if want_video:
-            staged = staging / rel_video
+            staged = staging / plan.rel_video
             staged.parent.mkdir(parents=True, exist_ok=True)
             report["video"] = render_side_by_side(sims, staged, progress=show)
-            report["video"]["path"] = str(external_video or out_dir / rel_video)
+            report["video"]["path"] = plan.video_shown
         write_json(staging / COMPARE_FILE, report)
-        if want_video and external_video is not None:
-            place_file(staged, external_video)
+        if want_video and plan.external_video is not None:
+            place_file(staged, plan.external_video)
     return Comparison(report, tuple(sim.summary for sim in sims))
 
 

@@ -41,6 +41,7 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path, PurePosixPath
+from typing import NamedTuple
 
 from geofence_mujoco.errors import OutputError
 
@@ -413,6 +414,46 @@ def video_destination(
         rel = inside(flag, out_dir)
         return (rel, None) if rel is not None else (Path(default_name), flag)
     return Path(scenario_path or default_name), None
+
+
+class OutputPlan(NamedTuple):
+    """Where a run's or comparison's products go, checked before anything is simulated."""
+
+    out_dir: Path
+    rel_video: Path
+    """The video's path inside the output folder (where it is staged)."""
+    external_video: Path | None
+    """Where ``--video`` sends it outside the folder, or None."""
+
+    @property
+    def video_shown(self) -> str:
+        """The video's final path, as the summary reports it."""
+        return str(self.external_video or self.out_dir / self.rel_video)
+
+
+def plan_output(
+    out_dir: str | os.PathLike[str],
+    video_flag: str | os.PathLike[str] | None,
+    scenario_video_path: str,
+    default_video: str,
+    products: list[str],
+    *,
+    video: bool,
+) -> OutputPlan:
+    """Check ``out_dir`` (:func:`check_out_dir`) and, when a video is rendered, its path: the
+    ``--video`` flag (:func:`check_video_path`) or the scenario's ``video.path``, which must not
+    lie through one of the folder's ``products`` (:func:`check_beside_products`).
+
+    Raises:
+        OutputError: any of them may not or cannot be written.
+    """
+    folder = check_out_dir(out_dir)
+    flag = None if video_flag is None else check_video_path(video_flag)
+    rel_video, external_video = video_destination(flag, scenario_video_path, folder, default_video)
+    if video:
+        named, shown = ("video.path", scenario_video_path) if flag is None else ("--video", flag)
+        check_beside_products(rel_video, products, named, shown)
+    return OutputPlan(folder, rel_video, external_video)
 
 
 def short_tag(name: str, reserve_bytes: int, limit_bytes: int = NAME_MAX_BYTES) -> str:

@@ -25,12 +25,10 @@ from geofence_mujoco.loop.closed_loop import LoopResult, Plant
 from geofence_mujoco.loop.kinematic import UnicyclePlant
 from geofence_mujoco.progress import wants_progress
 from geofence_mujoco.runs.output import (
+    OutputPlan,
     atomic_directory,
-    check_beside_products,
-    check_out_dir,
-    check_video_path,
     place_file,
-    video_destination,
+    plan_output,
 )
 from geofence_mujoco.runs.plots import plot_run
 from geofence_mujoco.runs.resources import check_workers
@@ -199,39 +197,29 @@ def run_scenario(
         sim = simulate(scenario, progress=show)
         return RunResult(sim.summary, {name: sim.cols[name] for name in CSV_COLUMNS}, None)
     want_video = video and scenario.video.enabled
-    out_dir = check_out_dir(out_dir)
-    if video_path is not None:
-        video_path = check_video_path(video_path)
-    rel_video, external_video = video_destination(video_path, scenario.video.path, out_dir, DEFAULT_VIDEO)
-    if want_video:
-        flag, shown = ("video.path", scenario.video.path) if video_path is None else ("--video", video_path)
-        check_beside_products(rel_video, list(RUN_PRODUCTS), flag, shown)
-    with atomic_directory(out_dir) as staging:
+    plan = plan_output(
+        out_dir, video_path, scenario.video.path, DEFAULT_VIDEO, list(RUN_PRODUCTS), video=want_video
+    )
+    with atomic_directory(plan.out_dir) as staging:
         sim = simulate(scenario, record_frames=want_video, progress=show)
         write_run_folder(sim, staging, write_plots=write_plots)
         if want_video:
-            sim = _render_into(sim, staging, rel_video, external_video, out_dir, workers, show)
-    return RunResult(sim.summary, {name: sim.cols[name] for name in CSV_COLUMNS}, out_dir)
+            sim = _render_into(sim, staging, plan, workers, show)
+    return RunResult(sim.summary, {name: sim.cols[name] for name in CSV_COLUMNS}, plan.out_dir)
 
 
 def _render_into(
-    sim: Simulation,
-    staging: Path,
-    rel_video: Path,
-    external_video: Path | None,
-    out_dir: Path,
-    workers: int | None,
-    show: bool,
+    sim: Simulation, staging: Path, plan: OutputPlan, workers: int | None, show: bool
 ) -> Simulation:
-    """Render the video into the staging folder (and move it to ``external_video`` if given)."""
+    """Render the video into the staging folder (and move it to ``plan.external_video`` if set)."""
     from geofence_mujoco.video.pipeline import render_video
 
-    staged = staging / rel_video
+    staged = staging / plan.rel_video
     staged.parent.mkdir(parents=True, exist_ok=True)
     info = render_video(sim.scenario, sim.cols, sim.qpos_frames, staged, workers=workers, progress=show)
-    video_info = {**info, "path": str(external_video or out_dir / rel_video)}
+    video_info = {**info, "path": plan.video_shown}
     sim = dataclasses.replace(sim, summary=dataclasses.replace(sim.summary, video=video_info))
     write_json(staging / SUMMARY_FILE, sim.summary)
-    if external_video is not None:
-        place_file(staged, external_video)
+    if plan.external_video is not None:
+        place_file(staged, plan.external_video)
     return sim

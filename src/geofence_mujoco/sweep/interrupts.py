@@ -36,17 +36,8 @@ def _first_interrupt(signum: int, _frame: object) -> None:
 def interruptible() -> Iterator[None]:
     """Inside the block the first SIGINT or SIGTERM raises KeyboardInterrupt, a second exits at
     once; the previous handlers come back afterwards (main thread only; elsewhere a no-op)."""
-    try:
-        previous = {sig: signal.signal(sig, _first_interrupt) for sig in SIGNALS}
-    except ValueError:  # not the main thread
+    with _handlers(dict.fromkeys(SIGNALS, _first_interrupt)):
         yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            if handler is not None:
-                signal.signal(sig, handler)
 
 
 @contextmanager
@@ -58,13 +49,22 @@ def ignoring_interrupts() -> Iterator[None]:
     initializer runs. Starting a pool takes milliseconds here; the workers' imports happen
     after the block.
     """
+    with _handlers({signal.SIGINT: signal.SIG_IGN}):
+        yield
+
+
+@contextmanager
+def _handlers(handlers: dict) -> Iterator[None]:
+    """Install ``handlers`` (signal -> handler) for the block and restore the previous ones;
+    a no-op outside the main thread, where Python cannot set handlers."""
     try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        previous = {sig: signal.signal(sig, handler) for sig, handler in handlers.items()}
     except ValueError:  # not the main thread
         yield
         return
     try:
         yield
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            if handler is not None:
+                signal.signal(sig, handler)
