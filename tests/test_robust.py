@@ -12,23 +12,25 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario, parse_scenario
+from geofence_mujoco.core.bounds import region_rates
 from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.core.wheels import WheelCommand, turn_rate_range_radps
-from geofence_mujoco.errors import InfeasibleStartError
-from geofence_mujoco.loop.assembly import build_loop, check_start, make_law, robust_setup
-from geofence_mujoco.loop.kinematic import UnicyclePlant
-from geofence_mujoco.loop.robust import CourseEstimator, sampled_margin
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError
+from geofence_mujoco.loop.assembly import check_start, make_law, robust_setup
+from geofence_mujoco.loop.kinematic import arc
+from geofence_mujoco.loop.robust import CourseEstimator, gain_in_force, window_rise_sq
 from geofence_mujoco.robots.plant_facts import KHEPERA_MAX_HEADING_GAIN_PER_S
 from geofence_mujoco.runs.runner import run_scenario
+from test_batch_properties import random_law, random_poses
 
 RESIDUAL_M = 0.01
 """The issue's goal for the robust layer's residual orbit error under physics [m]."""
@@ -134,90 +136,68 @@ def test_near_fence_paper_feasible_starts_are_refused_or_contained(start):
     assert s.max_E_over_delta_T < 1.0
 
 
-class LaggedUnicycle(UnicyclePlant):
-    """The ideal unicycle whose drive answers each new command ``lag_s`` late."""
-
-    def __init__(self, x_m, y_m, heading_rad, separation_m, lag_s):
-        super().__init__(x_m, y_m, heading_rad, separation_m)
-        self._lag_s = lag_s
-        self._previous = WheelCommand(0.0, 0.0, False)
-        self._next = self._previous
-
-    def apply(self, command):
-        self._previous, self._next = self._next, command
-
-    def advance(self, duration_s):
-        lag = min(self._lag_s, duration_s)
-        super().apply(self._previous)
-        super().advance(lag)
-        super().apply(self._next)
-        super().advance(duration_s - lag)
+WHEEL_LIMITS_MPS = (0.13, 0.22, 0.814, 5.0, 100.0, math.inf)
+"""The issue's wheel limits: the e-puck's and the Burger's, the Khepera's, fast, 'no limit', none."""
 
 
-# Found by hypothesis: with course compensation on the ideal unicycle this start chattered to
-# |E| = 1.0088 delta_T (assembly.robust_parts: no course compensation without sideslip).
-@example(
-    root="small",
-    direction="ccw",
-    lag_ms=1.0,
-    noise=False,
-    rate_hz=100,
-    position=(0.0, 0.0),
-    edge=0.75,
-    seed=0,
-)
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# Found by hypothesis on the earlier margin: with course compensation on the ideal unicycle this
+# start chattered to |E| = 1.0088 delta_T (assembly.robust_parts: no course compensation without
+# sideslip).
+@example(limit=0.814, rate_hz=100, latency=0, noise=False, kappa=0.5, root="small",
+         direction="ccw", position=(0.0, 0.0), edge=0.75, seed=0)  # fmt: skip
+@pytest.mark.slow
+@settings(max_examples=int(os.environ.get("GEOFENCE_MARGIN_EXAMPLES", "120")), deadline=None,
+          suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 @given(
+    limit=st.sampled_from(WHEEL_LIMITS_MPS),
+    rate_hz=st.sampled_from([20, 50, 100, 1000]),
+    latency=st.sampled_from([0, 1, 3]),
+    noise=st.booleans(),
+    kappa=st.sampled_from([0.02, 0.2, 0.5]),
     root=st.sampled_from(["small", "large"]),
     direction=st.sampled_from(["ccw", "cw"]),
-    lag_ms=st.floats(0.0, 20.0),
-    noise=st.booleans(),
-    rate_hz=st.sampled_from([50, 100]),
     position=st.tuples(st.floats(0.0, 1.0), st.floats(-math.pi, math.pi)),
     edge=st.floats(-0.98, 0.98),
     seed=st.integers(0, 2**16),
 )
-def test_sampled_margin_keeps_the_true_error_below_delta_T_with_hold_and_lag(
-    root, direction, lag_ms, noise, rate_hz, position, edge, seed
+def test_the_loops_own_margin_keeps_the_true_error_below_delta_T(
+    limit, rate_hz, latency, noise, kappa, root, direction, position, edge, seed
 ):
+    """From any start the robust window accepts, on the ideal unicycle with its hold, latency and
+    noise, the true |E| stays below delta_T: the margin is the loop's own (robust_setup)."""
+    speed = min(0.5, 0.6 * limit)
     data = scenario_dict(
-        duration=15.0,
+        duration=min(15.0, 10_000 / rate_hz),
         geometry={"orbit": {"direction": direction}},
-        robot={"speed": 0.5, "wheel_speed_limit": 0.814},
-        controller={"root": root, "rate_hz": rate_hz, "kappa": 0.5, "robust": {"enabled": True}},
-        sensors={"position_noise_std": 0.002 * noise, "heading_noise_std_deg": 0.5 * noise, "seed": seed},
+        robot={"speed": speed, "wheel_speed_limit": limit},
+        controller={"root": root, "rate_hz": rate_hz, "kappa": kappa, "robust": {"enabled": True}},
+        sensors={
+            "position_noise_std": 0.002 * noise,
+            "heading_noise_std_deg": 0.5 * noise,
+            "latency_steps": latency,
+            "seed": seed,
+        },
     )
-    scenario = parse_scenario(data)
-    law = make_law(scenario)
-    lag_s = 1e-3 * lag_ms
-    setup = robust_setup(scenario)
-    turn_max = turn_rate_range_radps(0.5, 0.814, scenario.robot.dimensions.wheel_separation_m)
-    margin = sampled_margin(
-        law,
-        position_noise_std_m=scenario.sensors.position_noise_std,
-        heading_noise_std_rad=math.radians(scenario.sensors.heading_noise_std_deg),
-        hold_s=scenario.control_period_s,
-        lag_s=lag_s,
-        turn_accel_max_radps2=setup.max_gain_per_s * turn_max,
-        latency_s=0.0,
-        latency_compensated=True,
-        turn_rate_max_radps=turn_max,
-    )
-    law = dataclasses.replace(law, barrier_radius=law.delta_T - margin.total)
+    try:
+        scenario = parse_scenario(data)
+        setup = robust_setup(scenario)
+    except ConfigError:
+        assume(False)
+    law = make_law(scenario, setup)
     fence = scenario.geometry.fence
     z = complex(*fence.center) + fence.radius * math.sqrt(position[0]) * 0.999 * complex(
         math.cos(position[1]), math.sin(position[1])
     )
-    window = heading_window(law, z.real, z.imag)
-    if window.width_rad <= 0.0:
-        return
+    try:
+        window = heading_window(law, z.real, z.imag)
+    except InfeasibleStartError:
+        assume(False)
+    assume(window.width_rad > 0.0)
     heading = window.best_heading_rad + 0.5 * window.width_rad * edge
-    plant = LaggedUnicycle(z.real, z.imag, heading, scenario.robot.dimensions.wheel_separation_m, lag_s)
     start = dataclasses.replace(scenario.robot.start, x=z.real, y=z.imag, heading_deg=math.degrees(heading))
     scenario = dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, start=start))
-    cols = build_loop(scenario, plant, law=law, prealign=False).run().columns
-    error = np.abs(law.transformed_state(cols["x"], cols["y"], cols["heading_rad"]).error)
-    assert error.max() < law.delta_T, (error.max() / law.delta_T, margin)
+    s = run_scenario(scenario, None, progress=False).summary
+    assert s.contained and s.max_E_over_delta_T < 1.0, (s.max_E_over_delta_T, setup.margin)
 
 
 def test_course_estimator_recovers_the_slip_of_a_circle():
@@ -337,10 +317,132 @@ def test_start_outside_the_robust_window_is_refused_with_exit_1(tmp_path, capsys
 def test_launch_from_rest_at_the_window_edge_needs_speed_feedback_and_ramp(off, crosses):
     """From rest both wheel servos sit at their torque limit, so the robot cannot turn at first;
     a start at the robust window's edge then crosses delta_T unless both parts are on."""
-    base = load_scenario(EXPERIMENT)
+    parts_off = [f"controller.robust.{part}=false" for part in off]
+    base = load_scenario(EXPERIMENT, parts_off)
     window = heading_window(make_law(base), base.robot.start.x, base.robot.start.y)
     ((low, _),) = window.intervals_deg()
-    overrides = [f"robot.start.heading_deg={low + 0.05}", "duration=3"]
-    overrides += [f"controller.robust.{part}=false" for part in off]
+    overrides = [f"robot.start.heading_deg={low + 0.05}", "duration=3", *parts_off]
     s = run_scenario(load_scenario(EXPERIMENT, overrides), None, progress=False).summary
     assert (s.max_E_over_delta_T >= 1.0) is crosses, s.max_E_over_delta_T
+
+
+EXAMPLE_1 = {root: SCENARIOS / f"paper_example1_{root}_root.yaml" for root in ("small", "large")}
+LAYER_ON = ("controller.robust.enabled=true",)
+
+
+def test_the_margin_is_continuous_in_the_wheel_limit():
+    """'No saturation' written as 100 m/s or as .inf gives the same margin: the law's own turn-rate
+    bound (with the gain cap in force) is below both wheel ranges, so no branch switches."""
+    at_100 = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=100"]))
+    at_inf = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=.inf"]))
+    assert at_100.margin == at_inf.margin
+    assert math.isfinite(at_inf.margin.total) and at_inf.margin.total < 0.05 * at_inf.delta_T
+    # and the margin does follow a limit that binds: 0.814 m/s wheels turn the robot slower
+    tight = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=1.2"]))
+    assert tight.margin.turn_rate_max_radps < at_inf.margin.turn_rate_max_radps
+
+
+def test_the_margin_follows_the_gain_in_force():
+    """The hold term grows with the barrier gain the law may use: a cap of 1 1/s, the automatic
+    cap, and no cap give three different margins, in that order."""
+    base = load_scenario(EXPERIMENT, ["backend=kinematic"])
+    capped = robust_setup(dataclasses.replace(base, controller=_robust(base, max_gain=1.0)))
+    auto = robust_setup(base)
+    uncapped = robust_setup(dataclasses.replace(base, controller=_robust(base, gain_cap=False)))
+    assert capped.margin.gain_per_s == 1.0 and uncapped.margin.gain_per_s > auto.margin.gain_per_s
+    assert capped.margin.hold < auto.margin.hold < uncapped.margin.hold
+    assert capped.margin.condition_holds and not uncapped.margin.condition_holds
+
+
+def _robust(scenario, **changes):
+    ctrl = scenario.controller
+    return dataclasses.replace(ctrl, robust=dataclasses.replace(ctrl.robust, **changes))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("root", ["small", "large"])
+def test_the_papers_example_1_runs_with_the_layer_on_unlimited_wheels(root):
+    """Example 1 as a user writes it (1 kHz, no noise, no wheel limit, the paper's start and
+    kappa) is accepted with the robust layer on, and stays inside with |E| < delta_T."""
+    scenario = load_scenario(EXAMPLE_1[root], [*LAYER_ON, "robot.wheel_speed_limit=.inf", "duration=20"])
+    s = run_scenario(scenario, None, progress=False).summary
+    assert s.contained and s.max_E_over_delta_T < 1.0
+    assert s.robust["sampled_margin"] and s.robust["delta_robust"] < s.robust["delta_T"]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        (("controller.rate_hz=4", "controller.robust.max_gain=0.5"), "controller.rate_hz"),
+        (("sensors.position_noise_std=0.03",), "sensors.position_noise_std"),
+        (("sensors.heading_noise_std_deg=12",), "sensors.heading_noise_std_deg"),
+        (
+            ("controller.robust.latency_compensation=false", "sensors.latency_steps=40"),
+            "controller.robust.latency_compensation",
+        ),
+    ],
+    ids=["hold", "position-noise", "heading-noise", "latency"],
+)
+def test_a_refusal_names_the_dominant_term_and_its_key(overrides, key):
+    with pytest.raises(ConfigError) as err:
+        robust_setup(load_scenario(EXPERIMENT, ["backend=kinematic", *overrides]))
+    message = str(err.value)
+    assert message.startswith(key), message
+    others = {"controller.rate_hz", "sensors.position_noise_std", "sensors.heading_noise_std_deg"} - {key}
+    assert not any(message.startswith(k) for k in others)
+    assert "sampled_margin: false" in message and "%" in message
+
+
+WINDOW_SUBSTEPS = 40
+"""Points per hold window at which the one-window test reads |E| [-]."""
+
+
+def _window_rise(law, pose, previous_omega, age_s, hold_s):
+    """max over one hold window of |E(t)|^2 - |E(start)|^2 on the exact unicycle, for the
+    command the law computes at ``pose`` and holds from ``age_s`` after it (before that the
+    robot turns at ``previous_omega``); None where the path leaves |E| <= delta_T."""
+    command = float(law.omega(*pose).omega_radps)
+    x, y, heading = arc(*pose, law.speed_mps, previous_omega, age_s)
+    errors = []
+    for k in range(WINDOW_SUBSTEPS + 1):
+        x_k, y_k, h_k = arc(x, y, heading, law.speed_mps, command, hold_s * k / WINDOW_SUBSTEPS)
+        errors.append(abs(complex(law.transformed_state(x_k, y_k, h_k).error)))
+    if max(errors) > law.delta_T:
+        return None
+    return max(e * e for e in errors) - errors[0] ** 2
+
+
+@pytest.mark.parametrize("root", ["small", "large"])
+@pytest.mark.parametrize("direction", ["ccw", "cw"])
+def test_the_hold_term_bounds_the_rise_of_E_over_one_window_on_general_geometry(root, direction):
+    """The worst case behind the margin's hold term (``robust.window_rise_sq``), checked on the
+    exact unicycle: from poses anywhere in |E| <= delta_T of laws in general position (any
+    centre, scale, gain cap, barrier and floor), with a command up to three holds old and any
+    earlier turn rate in the law's range, |E|^2 never rises more than the bound in the window."""
+    rng = np.random.default_rng(1917 + 10 * (root == "large") + (direction == "cw"))
+    checked = tight = 0
+    for _ in range(60):
+        law = random_law(rng, root, direction)
+        law = dataclasses.replace(law, max_gain=min(law.max_gain, 10.0 ** rng.uniform(-1, 2)))
+        orbit_gain = law.kappa / law.barrier_delta**2
+        gain = gain_in_force(law.max_gain, orbit_gain, law.barrier_floor)
+        rates = region_rates(law, law.delta_T, gain, math.inf)
+        period = law.geometry.orbit.radius_m / law.speed_mps
+        for _ in range(15):
+            x, y, _ = random_poses(rng, law)
+            window = heading_window(law, x, y, 0.98 * law.delta_T)
+            if window.width_rad <= 0.0:
+                continue
+            pose = (x, y, window.best_heading_rad + 0.5 * window.width_rad * rng.uniform(-1.0, 1.0))
+            hold_s = period * 10.0 ** rng.uniform(-3.5, -1.5)
+            age_s = hold_s * rng.choice([0.0, rng.uniform(0.0, 3.0)])
+            previous = rng.uniform(-1.0, 1.0) * rates.law_turn_rate_max_radps
+            rise = _window_rise(law, pose, previous, age_s, hold_s)
+            if rise is None:
+                continue
+            bound = window_rise_sq(law, rates, gain, age_s, hold_s)
+            assert rise <= bound * (1.0 + 1e-9) + 1e-15, (rise, bound, law, pose, age_s, hold_s)
+            checked += 1
+            tight += rise > 0.05 * bound
+    assert checked > 500
+    assert tight > 0, "the bound is never within 20x of a rise: the test could not catch a loose term"

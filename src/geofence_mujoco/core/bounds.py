@@ -96,3 +96,72 @@ def thm6_bounds(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> T
         position_center_xy_m=(center.real, center.imag),
         position_radius_m=radius_std * g.orbit.radius_m,
     )
+
+
+class RegionRates(NamedTuple):
+    """Worst-case rates of the law's parts over the region |E| <= e (:func:`region_rates`).
+
+    All in the transformed plane's standard units (lengths in orbit radii) except where a
+    unit says otherwise.
+    """
+
+    error_abs_max: float
+    """e, the |E| the region reaches."""
+    rho_abs_max: float
+    """|alpha| + e >= |rho| there (|rho| <= |E| + |sigma|)."""
+    law_turn_rate_max_radps: float
+    """|omega| the law may ask for there, with the gain at most ``gain_per_s`` (thm6's terms
+    at Theta = 1) [rad/s]."""
+    turn_rate_max_radps: float
+    """|omega| the robot can have: the smaller of that and the wheels' range [rad/s]."""
+    feedforward_rate_radps2: float
+    """max |d/dt (|rho_dot| / sigma + chi_dot)| along the motion [rad/s^2]."""
+    projection_rate_per_s: float
+    """max |d/dt <E, e^{i gamma}>| along the motion [1/s]."""
+
+
+def region_rates(
+    law: MobiusLaw,
+    error_abs_max: float,
+    gain_per_s: float,
+    wheel_turn_rate_max_radps: float,
+    speed_change_per_s: float = 0.0,
+) -> RegionRates:
+    """Bound the law's turn rate and the rates of its parts over |E| <= ``error_abs_max``.
+
+    Along the unicycle with any turn rate |omega| <= W (W = :attr:`RegionRates.turn_rate_max_radps`),
+    with k = |alpha| v_std / |1 - alpha^2|, q = 1 + |alpha| + e >= |rho - 1| and the transformed
+    heading rate |Omega| = |omega - chi_dot| <= W + 2 k q:
+
+    * |rho_dot| = k |rho - 1|^2 <= k q^2 and |chi_dot| = 2 k |Im(e^{i gamma} conj(rho - 1))| <= 2 k q
+      (eqs. ``transformed_speed_in_actual_plane_parameters``, ``chi_dot_final``);
+    * d|rho_dot|/dt = 2 k Re(conj(rho - 1) rho_dot) <= 2 k^2 q^3, and
+      d chi_dot/dt = 2 k Omega Re(e^{i gamma} conj(rho - 1)) <= 2 k |Omega| q;
+      both scale with v, so a speed changing at rate v_dot / v adds (v_dot / v) times their size;
+    * d<E, e^{i gamma}>/dt = |rho_dot| - Omega Im(conj(rho) e^{i gamma}) <= k q^2 + |Omega| |rho|.
+
+    The law's own |omega| is at most |rho_dot| / |sigma| + |chi_dot| + g |<rho, e^{i gamma}>| /
+    |sigma| with g <= ``gain_per_s``, and <rho, e^{i gamma}> = <E, e^{i gamma}> (the i sigma
+    e^{i gamma} part of E is orthogonal to e^{i gamma}), so its size is at most e: thm6's terms
+    at Theta = 1 with e in place of its |rho| bound. Each line is a worst case (triangle
+    inequality); no line is statistical.
+
+    Args:
+        law: the law (its geometry, speed, sigma).
+        error_abs_max: e, the largest |E| of the region (delta_T for the whole barrier).
+        gain_per_s: the largest barrier gain g in force there [1/s].
+        wheel_turn_rate_max_radps: the wheels' turn-rate range at the law's speed (inf: none) [rad/s].
+        speed_change_per_s: the largest |v_dot| / v of the forward speed [1/s]; 0 at constant speed.
+    """
+    a = abs(law.geometry.alpha)
+    s = abs(law.sigma)
+    k = a * law.speed_std / abs(1.0 - a * a)
+    rho_max = a + error_abs_max
+    q = 1.0 + rho_max
+    feedforward = k * q * q / s + 2.0 * k * q
+    law_turn = feedforward + gain_per_s * error_abs_max / s
+    turn = min(law_turn, wheel_turn_rate_max_radps)
+    big_omega = turn + 2.0 * k * q
+    feedforward_rate = 2.0 * k * k * q**3 / s + 2.0 * k * big_omega * q + speed_change_per_s * feedforward
+    projection_rate = k * q * q + big_omega * rho_max
+    return RegionRates(error_abs_max, rho_max, law_turn, turn, feedforward_rate, projection_rate)

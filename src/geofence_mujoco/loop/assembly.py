@@ -32,6 +32,7 @@ from geofence_mujoco.loop.robust import (
     MarginTerms,
     RobustLaw,
     auto_kappa,
+    gain_in_force,
     hold_gain_limit,
     sampled_margin,
 )
@@ -80,7 +81,7 @@ class RobustSetup(NamedTuple):
             "plant_gain_limit_per_s": self.plant_gain_limit_per_s,
             "delta_T": self.delta_T,
             "delta_robust": self.delta_robust,
-            "margin": self.margin._asdict() if self.margin is not None else None,
+            "margin": self.margin.to_dict() if self.margin is not None else None,
         }
 
 
@@ -132,7 +133,7 @@ def robust_setup(scenario: Scenario) -> RobustSetup:
     margin = None
     delta = law.delta_T
     if parts["sampled_margin"]:
-        margin = _margin(scenario, law, facts, plant_limit, max_gain, parts)
+        margin = _margin(scenario, law, facts, max_gain, parts)
         delta = law.delta_T - margin.total
         _check_barrier_left(scenario, law, margin, delta)
     kappa_auto = ctrl.kappa == AUTO
@@ -157,48 +158,75 @@ def _margin(
     scenario: Scenario,
     law: MobiusLaw,
     facts: PlantFacts,
-    plant_limit: float,
     max_gain: float,
     parts: dict[str, bool],
 ) -> MarginTerms:
     """The sampled-data margin of a scenario (:func:`~geofence_mujoco.loop.robust.sampled_margin`)."""
     robot, sensors = scenario.robot, scenario.sensors
     hold_s = scenario.control_period_s
-    turn_max = turn_rate_range_radps(
-        robot.speed, robot.dimensions.wheel_speed_limit_mps, robot.dimensions.wheel_separation_m
-    )
-    turn_accel = min(facts.turn_accel_max_radps2, plant_limit * turn_max)
-    if not math.isfinite(turn_accel):
-        turn_accel = plant_limit * 2.0 * robot.speed / scenario.geometry.orbit.radius
+    kappa = scenario.controller.kappa
+    orbit_gain = 0.5 * max_gain if kappa == AUTO else float(kappa) / (law.delta_T * law.delta_T)
+    cap = max_gain if parts["gain_cap"] else math.inf
+    ramp = ramp_accel_mps2(facts, parts)
+    speed_accel = min(ramp, facts.accel_max_mps2)
     return sampled_margin(
         law,
         position_noise_std_m=sensors.position_noise_std,
         heading_noise_std_rad=math.radians(sensors.heading_noise_std_deg),
         hold_s=hold_s,
         lag_s=facts.lag_s,
-        turn_accel_max_radps2=turn_accel,
+        turn_accel_max_radps2=facts.turn_accel_max_radps2,
         latency_s=sensors.latency_steps * hold_s,
         latency_compensated=parts["latency_compensation"],
-        turn_rate_max_radps=turn_max,
-        max_gain_per_s=max_gain if parts["gain_cap"] else math.inf,
+        wheel_turn_rate_max_radps=turn_rate_range_radps(
+            robot.speed, robot.dimensions.wheel_speed_limit_mps, robot.dimensions.wheel_separation_m
+        ),
+        gain_per_s=gain_in_force(cap, orbit_gain, scenario.controller.barrier_floor),
+        speed_change_per_s=speed_accel / robot.speed if math.isfinite(speed_accel) else 0.0,
     )
+
+
+MARGIN_KEYS = {
+    "hold": ("controller.rate_hz", "controller.robust.max_gain"),
+    "noise_position": ("sensors.position_noise_std",),
+    "noise_heading": ("sensors.heading_noise_std_deg",),
+    "latency": ("controller.robust.latency_compensation", "sensors.latency_steps"),
+}
+"""Each margin part -> the scenario keys that change it, the first one named in a refusal."""
+
+
+def margin_cause(margin: MarginTerms) -> str:
+    """The part of the margin with the largest share (a key of :data:`MARGIN_KEYS`)."""
+    parts = {name: getattr(margin, name) for name in MARGIN_KEYS}
+    return max(parts, key=lambda name: parts[name])
 
 
 def _check_barrier_left(scenario: Scenario, law: MobiusLaw, margin: MarginTerms, delta: float) -> None:
-    """Refuse a margin that leaves less than :data:`MIN_ROBUST_SHARE` of delta_T."""
-    if not delta <= MIN_ROBUST_SHARE * law.delta_T:
+    """Refuse a margin that leaves less than :data:`MIN_ROBUST_SHARE` of delta_T, naming the
+    part that dominates it and the key that changes that part."""
+    if delta > MIN_ROBUST_SHARE * law.delta_T:
         return
-    sensors = scenario.sensors
+    cause = margin_cause(margin)
+    keys = MARGIN_KEYS[cause]
+    value = _key_value(scenario, keys[0])
+    shares = ", ".join(f"{name} {100.0 * share:.0f} %" for name, share in margin.shares().items())
+    change = " or ".join(keys)
     raise ConfigError(
-        "sensors",
-        {
-            "position_noise_std": sensors.position_noise_std,
-            "heading_noise_std_deg": sensors.heading_noise_std_deg,
-        },
-        f"leave a barrier of {delta:.3g} < {MIN_ROBUST_SHARE:g} delta_T = "
-        f"{MIN_ROBUST_SHARE * law.delta_T:.3g} after the sampled-data margin "
-        f"({margin.total:.3g}); lower the noise or set controller.robust.sampled_margin: false",
+        keys[0],
+        value,
+        f"leaves a barrier delta' = delta_T - {margin.total:.3g} = {delta:.3g}, below {MIN_ROBUST_SHARE:g} "
+        f"delta_T = {MIN_ROBUST_SHARE * law.delta_T:.3g}: the {cause.replace('_', ' ')} term dominates "
+        f"the sampled-data margin ({shares}); change {change}, or set "
+        "controller.robust.sampled_margin: false",
     )
+
+
+def _key_value(scenario: Scenario, dotted: str):
+    """The value of a dotted scenario key (``controller.rate_hz``)."""
+    value = scenario
+    for name in dotted.split("."):
+        value = getattr(value, name)
+    return value
 
 
 def make_law(scenario: Scenario, setup: RobustSetup | None = None) -> MobiusLaw:

@@ -46,6 +46,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from geofence_mujoco.core.bounds import RegionRates, region_rates
 from geofence_mujoco.core.control import LawOutput, MobiusLaw
 from geofence_mujoco.core.feasibility import wrap_angle
 from geofence_mujoco.core.wheels import Drive, WheelCommand
@@ -53,7 +54,11 @@ from geofence_mujoco.loop.controller import Command, Pose
 from geofence_mujoco.loop.kinematic import arc, carry_over_latency
 
 NOISE_SIGMAS = 3.0
-"""Pose noise is bounded by this many standard deviations per axis in the margin [-]."""
+"""The noise term covers this many standard deviations of the loop's answer to pose noise [-]:
+a Gaussian exceeds it one-sided with probability 0.13 % at any one instant (statistical)."""
+
+MAX_GAIN_HORIZON = 1.0
+"""g H above which one sampled correction overshoots: the one-hold argument's condition [-]."""
 
 COURSE_WINDOW_S = 0.5
 """Chord length of the course estimate, in time [s]; longer averages noise, shorter follows omega."""
@@ -75,28 +80,94 @@ HOLD_STABILITY_SHARE = 0.2
 
 
 class MarginTerms(NamedTuple):
-    """The sampled-data barrier margin Delta and its parts, all in units of |E|."""
+    """The sampled-data barrier margin Delta and its parts, all in units of |E| (standard units).
+
+    ``total = hold + noise + latency``; ``noise_position`` and ``noise_heading`` split ``noise``
+    by their shares of its variance, so the four parts add up to the total.
+    """
 
     lipschitz: float
     """max |dE/dr| over |E| <= delta_T, per metre of position [1/m]."""
     noise_position: float
     noise_heading: float
-    hold_heading: float
+    noise: float
+    """NOISE_SIGMAS standard deviations of the loop's answer to pose noise (statistical)."""
+    hold: float
+    """How far |E| can rise over one hold, plant lag and predicted latency (worst case)."""
     latency: float
+    """Uncompensated latency: the pose is that much old (worst case)."""
     total: float
+    turn_rate_max_radps: float
+    """The turn rate the robot can have: the law's bound with the gain in force, or the wheels'."""
+    law_turn_rate_max_radps: float
+    """The turn rate the law may ask for over |E| <= delta_T with that gain [rad/s]."""
+    wheel_turn_rate_max_radps: float
+    """The wheels' turn-rate range at the law's speed (inf without a limit) [rad/s]."""
+    feedforward_rate_radps2: float
+    """max |d/dt (|rho_dot| / sigma + chi_dot)|: what the held command misses per second."""
+    gain_per_s: float
+    """The largest barrier gain in force, g (the cap, or kappa / (floor delta^2) without one)."""
+    command_age_s: float
+    """H = plant lag (+ a command step at the drive's turn-acceleration limit, + uncompensated
+    latency) + hold: the oldest pose a command in force was computed from [s]."""
+    gain_horizon: float
+    """g H: the one-hold argument needs it at most :data:`MAX_GAIN_HORIZON`."""
+
+    @property
+    def condition_holds(self) -> bool:
+        """g H <= :data:`MAX_GAIN_HORIZON`: the sampled law does not overshoot (module docstring)."""
+        return self.gain_horizon <= MAX_GAIN_HORIZON
+
+    @property
+    def fits_wheels(self) -> bool:
+        """The law's turn rate fits the wheels: no saturation, which the argument does not cover."""
+        return self.law_turn_rate_max_radps <= self.wheel_turn_rate_max_radps
+
+    def shares(self) -> dict[str, float]:
+        """Each part's share of the total [-] (empty for a zero margin)."""
+        parts = {
+            "hold": self.hold,
+            "noise_position": self.noise_position,
+            "noise_heading": self.noise_heading,
+            "latency": self.latency,
+        }
+        if not math.isfinite(self.total):
+            return {k: float(math.isinf(v)) for k, v in parts.items()}
+        return {k: v / self.total for k, v in parts.items()} if self.total > 0.0 else {}
+
+    def to_dict(self) -> dict:
+        """Plain data for ``summary.json`` and ``check --json``."""
+        return {
+            **self._asdict(),
+            "condition_holds": self.condition_holds,
+            "fits_wheels": self.fits_wheels,
+            "shares": self.shares(),
+        }
 
 
-def lipschitz_position(law: MobiusLaw) -> float:
-    """max over the barrier region of |dE/dr| per metre of world position.
+def lipschitz_position(law: MobiusLaw, error_abs_max: float | None = None) -> float:
+    """max of |dE/dr| per metre of world position over |E| <= ``error_abs_max`` (delta_T).
 
     With d = 1 + alpha z, |d rho/dz| = |alpha(1 - alpha^2)| / |d|^2 and |d gamma / dr| =
     2 |alpha| / |d|; on the image side |d| = |1 - alpha^2| / |rho - 1|, and |rho - 1| <=
-    1 + |alpha| + delta_T inside |E| <= delta_T. Standard units are divided by r_d.
+    1 + |alpha| + e inside |E| <= e. Standard units are divided by r_d.
     """
     a = abs(law.geometry.alpha)
-    span = 1.0 + a + law.delta_T
+    span = 1.0 + a + (law.delta_T if error_abs_max is None else error_abs_max)
     per_std = (a * span * span + 2.0 * a * a * span) / abs(1.0 - a * a)
     return per_std / law.geometry.orbit.radius_m
+
+
+def noise_averaging(gain_per_s: float, hold_s: float) -> float:
+    """Std of the loop's answer to white pose noise, per unit of the noise's own std [-].
+
+    Near the barrier the law moves |E| like the sampled first-order loop e_{k+1} = (1 - g h)
+    e_k + g h n_k (eq. ``error_transformed_plane_dot``, gain g along e^{i gamma}); for white
+    n_k its stationary std is sqrt(g h / (2 - g h)) times the noise's, up to 1 at g h = 1.
+    Past g h = 1 the loop follows each sample in full: 1.
+    """
+    gh = gain_per_s * hold_s
+    return math.sqrt(gh / (2.0 - gh)) if gh < 1.0 else 1.0
 
 
 def sampled_margin(
@@ -109,36 +180,97 @@ def sampled_margin(
     turn_accel_max_radps2: float,
     latency_s: float,
     latency_compensated: bool,
-    turn_rate_max_radps: float,
-    max_gain_per_s: float = math.inf,
+    wheel_turn_rate_max_radps: float,
+    gain_per_s: float,
+    speed_change_per_s: float = 0.0,
 ) -> MarginTerms:
-    """Delta of delta' = delta_T - Delta (see the module docstring).
+    """Delta of delta' = delta_T - Delta (see the module docstring and README "The margin").
 
     Args:
-        law: the law whose barrier is tightened.
+        law: the law whose barrier is tightened (its geometry, speed and direction).
         position_noise_std_m: per-axis pose noise [m].
         heading_noise_std_rad: heading noise [rad].
-        hold_s: zero-order hold period [s].
+        hold_s: zero-order hold period h [s].
         lag_s: time for the plant to follow a turn-rate step [s].
-        turn_accel_max_radps2: largest turn-rate change per second the loop can see [rad/s^2].
+        turn_accel_max_radps2: the drive's turn-acceleration limit (inf: ideal drive) [rad/s^2].
         latency_s: sensor latency [s].
-        latency_compensated: the pose is predicted over the latency, so only the unmodelled
-            turn-rate change over it counts.
-        turn_rate_max_radps: largest turn rate the wheels allow at the robot's speed [rad/s].
-        max_gain_per_s: the barrier gain cap [1/s]; inf when there is none.
+        latency_compensated: the pose is predicted over the latency (the prediction horizon
+            joins the hold); otherwise the pose is that old (the latency term).
+        wheel_turn_rate_max_radps: the wheels' turn-rate range at the law's speed (inf: none) [rad/s].
+        gain_per_s: the largest barrier gain in force [1/s] (:func:`gain_in_force`).
+        speed_change_per_s: the largest |v_dot| / v (the speed ramp) [1/s].
     """
-    lip = lipschitz_position(law)
+    delta = law.delta_T
     sigma = abs(law.sigma)
-    averaging = min(1.0, math.sqrt(max_gain_per_s * hold_s))
-    noise_position = lip * NOISE_SIGMAS * averaging * math.sqrt(2.0) * position_noise_std_m
-    noise_heading = sigma * NOISE_SIGMAS * averaging * heading_noise_std_rad
-    horizon = hold_s + lag_s + (latency_s if latency_compensated else 0.0)
-    hold_heading = sigma * 0.5 * turn_accel_max_radps2 * horizon * horizon
+    rates = region_rates(law, delta, gain_per_s, wheel_turn_rate_max_radps, speed_change_per_s)
+    lip = lipschitz_position(law)
+    command_rate = rates.feedforward_rate_radps2 + gain_per_s * rates.projection_rate_per_s / sigma
+    step = min(2.0 * rates.turn_rate_max_radps, command_rate * hold_s)
+    lag = lag_s + (step / turn_accel_max_radps2 if math.isfinite(turn_accel_max_radps2) else 0.0)
+    if not latency_compensated:
+        lag += latency_s
+    end = lag + hold_s
+    rise2 = window_rise_sq(law, rates, gain_per_s, lag, hold_s)
+    hold = delta - math.sqrt(delta * delta - rise2) if rise2 < delta * delta else math.inf
+    averaging = noise_averaging(gain_per_s, hold_s)
+    std_position = lip * position_noise_std_m
+    std_heading = sigma * heading_noise_std_rad
+    std = math.hypot(std_position, std_heading)
+    noise = NOISE_SIGMAS * averaging * std
+    variance = std * std
+    noise_position = noise * std_position**2 / variance if variance > 0.0 else 0.0
     latency = 0.0
     if not latency_compensated and latency_s > 0.0:
-        latency = lip * law.speed_mps * latency_s + sigma * turn_rate_max_radps * latency_s
-    total = noise_position + noise_heading + hold_heading + latency
-    return MarginTerms(lip, noise_position, noise_heading, hold_heading, latency, total)
+        latency = (lip * law.speed_mps + sigma * rates.turn_rate_max_radps) * latency_s
+    total = hold + noise + latency
+    return MarginTerms(
+        lipschitz=lip,
+        noise_position=noise_position,
+        noise_heading=noise - noise_position,
+        noise=noise,
+        hold=hold,
+        latency=latency,
+        total=total,
+        turn_rate_max_radps=rates.turn_rate_max_radps,
+        law_turn_rate_max_radps=rates.law_turn_rate_max_radps,
+        wheel_turn_rate_max_radps=wheel_turn_rate_max_radps,
+        feedforward_rate_radps2=rates.feedforward_rate_radps2,
+        gain_per_s=gain_per_s,
+        command_age_s=end,
+        gain_horizon=gain_per_s * end,
+    )
+
+
+def window_rise_sq(
+    law: MobiusLaw, rates: RegionRates, gain_per_s: float, age_s: float, hold_s: float
+) -> float:
+    """Worst-case rise of |E|^2 over one hold window whose command is ``age_s`` to ``age_s + h`` old.
+
+    Exact along the unicycle with the command omega_j held: with s(t) = |rho_dot| + sigma
+    chi_dot - sigma omega_j, E_dot = s e^{i gamma} and, since omega_j is the law at its pose,
+    s(t) = sigma (ff(t) - ff_j) - g_j P_j, where ff = |rho_dot| / sigma + chi_dot and P =
+    <E, e^{i gamma}> (eqs. ``error_transformed_plane_dot``, ``control_law_transformed``). So
+
+        d|E|^2/dt = 2 sigma P (ff - ff_j) - 2 g_j P_j P.
+
+    The first term is at most 2 e |sigma| Fdot u at command age u; the second is positive only
+    where P changed sign since the command was computed, then |P_j| |P| <= (Pdot u)^2 / 4.
+    Over ages [L, L + h]: e |sigma| Fdot ((L + h)^2 - L^2) + g Pdot^2 ((L + h)^3 - L^3) / 6.
+    The barrier gain g(t) of the continuous law never enters: the held command does not
+    follow it, which is why the knee of a capped gain costs nothing here.
+    """
+    end = age_s + hold_s
+    e = rates.error_abs_max
+    return (
+        e * abs(law.sigma) * rates.feedforward_rate_radps2 * (end**2 - age_s**2)
+        + gain_per_s * rates.projection_rate_per_s**2 * (end**3 - age_s**3) / 6.0
+    )
+
+
+def gain_in_force(max_gain_per_s: float, orbit_gain_per_s: float, barrier_floor: float) -> float:
+    """The largest barrier gain the law can use [1/s]: its cap, or without a cap (inf) the
+    gain at the barrier floor, (kappa / delta^2) / floor (``control`` module)."""
+    return min(max_gain_per_s, orbit_gain_per_s / barrier_floor)
 
 
 def hold_gain_limit(hold_s: float, latency_steps: int) -> float:

@@ -9,7 +9,8 @@ from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.bounds import thm6_bounds
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.wheels import turn_rate_range_radps
-from geofence_mujoco.loop.assembly import ROBUST_PARTS, make_law, robust_setup, start_pose
+from geofence_mujoco.loop.assembly import MARGIN_KEYS, ROBUST_PARTS, make_law, robust_setup, start_pose
+from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.runs.resources import describe_need, estimate_run
 from geofence_mujoco.runs.results import CheckResult
@@ -139,6 +140,7 @@ def a_priori(scenario: Scenario) -> CheckResult:
         "kappa_given": scenario.controller.kappa,
         "barrier_gain_per_s": barrier_gain,
         "kappa_exceeds_plant": barrier_gain > setup.plant_gain_limit_per_s,
+        "gain_cap_binds_at_orbit": barrier_gain >= setup.max_gain_per_s,
         "barrier_time_constant_s": barrier_time_constant(law.barrier_delta, setup.kappa, law.max_gain),
         "kappa_note": KAPPA_NOTE,
         "estimate_time_s": estimate.time_s,
@@ -155,6 +157,47 @@ def a_priori(scenario: Scenario) -> CheckResult:
             position_bound={"center": list(b.position_center_xy_m), "radius": b.position_radius_m},
         )
     return CheckResult(**report)
+
+
+MARGIN_PART_NAMES = {
+    "hold": "hold",
+    "noise_position": "position noise",
+    "noise_heading": "heading noise",
+    "latency": "latency",
+}
+"""The margin's parts as ``check`` names them (keys of ``MarginTerms.shares``)."""
+
+
+def margin_lines(robust: dict[str, Any]) -> list[str]:
+    """``check``'s lines on the sampled-data margin: each part with its share and the key that
+    changes it, what the bound assumed, and the one-hold argument's condition."""
+    m = robust["margin"]
+    lines = [
+        f"sampled margin     delta' = {robust['delta_robust']:.6g} = delta_T - {m['total']:.3g} "
+        f"({100.0 * robust['delta_robust'] / robust['delta_T']:.1f} % of delta_T kept)"
+    ]
+    for part, share in m["shares"].items():
+        keys = " / ".join(MARGIN_KEYS[part])
+        kind = "statistical, 3 sigma" if part.startswith("noise") else "worst case"
+        lines.append(f"  {MARGIN_PART_NAMES[part]:<16} {m[part]:.3g} ({100.0 * share:.0f} %, {kind}; {keys})")
+    lines.append(
+        f"  from             |omega| <= {m['turn_rate_max_radps']:.4g} rad/s, |d/dt feed-forward| <= "
+        f"{m['feedforward_rate_radps2']:.4g} rad/s^2, g <= {m['gain_per_s']:.4g} 1/s, commands up to "
+        f"{1000.0 * m['command_age_s']:.3g} ms old, |dE/dr| <= {m['lipschitz']:.3g} /m"
+    )
+    fits = m["fits_wheels"]
+    lines.append(
+        f"  condition        the law's |omega| <= {m['law_turn_rate_max_radps']:.4g} rad/s "
+        f"{'fits' if fits else 'exceeds'} the wheels' {m['wheel_turn_rate_max_radps']:.4g} rad/s: "
+        + ("holds" if fits else "FAILS: a saturated command is outside the margin's argument")
+    )
+    holds = m["condition_holds"]
+    verdict = "holds" if holds else "FAILS: the hold term is not a bound here (turn the gain cap on)"
+    lines.append(
+        f"  condition        g H = {m['gain_horizon']:.3g} {'<=' if holds else '>'} {MAX_GAIN_HORIZON:g} "
+        f"(one sampled correction does not overshoot): {verdict}"
+    )
+    return lines
 
 
 def format_report(result: CheckResult) -> str:
@@ -182,16 +225,17 @@ def format_report(result: CheckResult) -> str:
         parts = [name for name in ROBUST_PARTS if robust[name]]
         lines.append(f"robust layer       on: {', '.join(parts) or 'no part'}")
         if robust["margin"] is not None:
-            m = robust["margin"]
-            lines.append(
-                f"sampled margin     delta' = {robust['delta_robust']:.6g} = delta_T - {m['total']:.3g} "
-                f"(noise {m['noise_position']:.3g} + {m['noise_heading']:.3g}, hold {m['hold_heading']:.3g}, "
-                f"latency {m['latency']:.3g}; |dE/dr| <= {m['lipschitz']:.3g} /m)"
-            )
+            lines += margin_lines(robust)
         lines.append(
             f"gain cap           {robust['max_gain_per_s']:.3g} 1/s (plant follows "
             f"{robust['plant_gain_limit_per_s']:.3g} 1/s)"
         )
+        if report["gain_cap_binds_at_orbit"]:
+            lines.append(
+                f"note               the gain cap binds at the orbit (kappa / delta'^2 = "
+                f"{report['barrier_gain_per_s']:.3g} 1/s >= {robust['max_gain_per_s']:.3g}): a larger "
+                "kappa no longer changes the run"
+            )
         paper = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["paper_heading_window_deg"]) or "none"
         lines.append(f"paper window       {paper} deg (|E| < delta_T)")
     else:

@@ -185,6 +185,9 @@ class CheckResult(_Result):
     kappa_given: float | str = _key("controller.kappa as given")
     barrier_gain_per_s: float = _key("kappa / delta^2, the heading gain near the orbit [1/s]")
     kappa_exceeds_plant: bool = _key("barrier_gain_per_s is more than the plant follows")
+    gain_cap_binds_at_orbit: bool = _key(
+        "barrier_gain_per_s >= the gain cap: kappa no longer changes the run"
+    )
     barrier_time_constant_s: float = _key("decay time of |E| near the orbit [s]")
     kappa_note: str = _key("how kappa acts")
     estimate_time_s: float = _key("estimated run time without video [s]")
