@@ -1,6 +1,6 @@
 """``geofence-mujoco``: the one front door, a parser with a subcommand per module of this package.
 
-check, run, compare, view, sweep and map share their flags (:mod:`.options`), run inside one
+check, run, compare, view, sweep, map and identify share their flags (:mod:`.options`), run inside one
 wrapper for failures and interrupts (:mod:`.guard`) and decide their exit code in one function
 (:func:`geofence_mujoco.errors.judged_exit_code`); the table is
 :data:`geofence_mujoco.errors.EXIT_CODES`. Every message is one line; ``--debug`` adds the
@@ -14,12 +14,12 @@ import sys
 from collections.abc import Sequence
 
 from geofence_mujoco import __version__
-from geofence_mujoco.cli import check, compare, run, sweep, view
+from geofence_mujoco.cli import check, compare, identify, run, sweep, view
 from geofence_mujoco.cli import map as map_
 from geofence_mujoco.cli.guard import guarded
 from geofence_mujoco.cli.parsing import OneLineParser
 
-SUBCOMMANDS = (check, run, compare, view, sweep, map_)
+SUBCOMMANDS = (check, run, compare, view, sweep, map_, identify)
 """The modules of the subcommands, in the order ``--help`` lists them."""
 
 

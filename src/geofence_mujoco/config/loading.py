@@ -214,7 +214,24 @@ def _raw_scenario(source: object, argument: str) -> tuple[dict[str, Any], str]:
         except RecursionError:
             raise ConfigError(argument, source, "is a mapping that contains itself") from None
     path = path_argument(source, argument, ConfigError, SOURCE_ALLOWED)
-    return read_yaml(path), path.stem
+    return _anchor_file_keys(read_yaml(path), path.parent), path.stem
+
+
+FILE_KEYS = (("robot", "plant_facts"),)
+"""Scenario keys that name a file: a relative path in a scenario file is relative to its folder."""
+
+
+def _anchor_file_keys(data: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """``data`` with each relative path of :data:`FILE_KEYS` made absolute against ``folder``
+    (the scenario file's), so the scenario means the same file from any working folder and in
+    the run folder's ``scenario.yaml``. Other values are left for the schema to judge; a
+    ``--set`` value is applied afterwards, so it stays relative to the working folder."""
+    for section, key in FILE_KEYS:
+        node = data.get(section)
+        value = node.get(key) if isinstance(node, dict) else None
+        if isinstance(value, str) and value and "\0" not in value and not os.path.isabs(value):
+            node[key] = os.path.abspath(os.path.join(folder, value))
+    return data
 
 
 def _copy_sections(value: Any) -> Any:

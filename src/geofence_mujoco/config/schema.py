@@ -17,6 +17,7 @@ from geofence_mujoco.config.fields import (
     AUTO,
     MAX_COORDINATE_M,
     Section,
+    _spec,
     choice,
     flag,
     integer,
@@ -32,6 +33,7 @@ from geofence_mujoco.core.geometry import Circle, GeofenceGeometry, Root
 from geofence_mujoco.core.wheels import Saturation
 from geofence_mujoco.errors import ConfigError, ModelError
 from geofence_mujoco.robots.layout import require_buildable
+from geofence_mujoco.robots.plant_facts import DriveFacts, FactsFile, read_facts_file
 from geofence_mujoco.robots.presets import DEFAULT_PRESET, PRESETS, Preset, RobotDimensions
 
 SCHEMA_VERSION = 1
@@ -103,6 +105,26 @@ DIMENSION_KEYS = {
 """``robot.*`` keys that override a preset's number -> the :class:`RobotDimensions` field."""
 
 
+MAX_FACTS_PATH_CHARS = 4096
+"""Longest ``robot.plant_facts`` path [characters] (Linux PATH_MAX)."""
+FACTS_PATH_ALLOWED = "a file path (.json) written by geofence-mujoco identify, or null (the preset's facts)"
+
+
+def _check_facts_path(value: Any, path: str) -> str | None:
+    """``robot.plant_facts``: null or a non-empty printable path; the file itself is read by
+    :attr:`RobotSpec.facts_file`."""
+    if value is None:
+        return None
+    if (
+        not isinstance(value, str)
+        or not value
+        or len(value) > MAX_FACTS_PATH_CHARS
+        or not all(c.isprintable() for c in value)
+    ):
+        raise ConfigError(path, value, f"must be {FACTS_PATH_ALLOWED}")
+    return value
+
+
 @dataclass(frozen=True, kw_only=True)
 class RobotSpec(Section):
     """The robot and its drive: a preset (:mod:`geofence_mujoco.robots.presets`) whose numbers any of
@@ -133,8 +155,16 @@ class RobotSpec(Section):
     )
     mass: float | None = num(None, doc="total mass (physics backend)", gt=0.0, le=MAX_MASS_KG, unit="kg")
     prealign: bool = flag(False, doc="turn in place to a feasible heading first")
+    plant_facts: str | None = _spec(
+        None,
+        _check_facts_path,
+        allowed=FACTS_PATH_ALLOWED,
+        doc="facts file of geofence-mujoco identify (physics backend): the robust layer's drive "
+        "numbers for these dimensions; relative to the scenario file's folder; null: the preset's",
+    )
 
     def _validate(self) -> None:
+        _ = self.drive_facts
         limit = self.dimensions.wheel_speed_limit_mps
         if self.speed >= limit:
             raise ConfigError(
@@ -147,6 +177,19 @@ class RobotSpec(Section):
     def resolved(self) -> dict[str, Any]:
         """The preset and the dimensions in force, as plain data (``summary.robot``)."""
         return {"preset": self.preset, **dataclasses.asdict(self.dimensions)}
+
+    @functools.cached_property
+    def facts_file(self) -> FactsFile | None:
+        """The facts file named by ``plant_facts``, read once (on construction, where it is
+        checked), or None when the key is null."""
+        if self.plant_facts is None:
+            return None
+        return read_facts_file(self.plant_facts, field="plant_facts")
+
+    @property
+    def drive_facts(self) -> DriveFacts | None:
+        """The measured drive of :attr:`facts_file`, or None (the preset's drive is used)."""
+        return None if self.facts_file is None else self.facts_file.drive
 
     @functools.cached_property
     def dimensions(self) -> RobotDimensions:

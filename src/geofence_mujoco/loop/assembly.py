@@ -85,9 +85,12 @@ class RobustSetup(NamedTuple):
 
 
 def scenario_plant_facts(scenario: Scenario) -> PlantFacts:
-    """The plant facts of a scenario's backend and robot (:func:`plants.plant_facts`)."""
+    """The plant facts of a scenario's backend and robot (:func:`plants.plant_facts`): on
+    physics, the drive of the facts file ``robot.plant_facts`` names, else the preset's."""
     robot = scenario.robot
-    return plant_facts(scenario.backend, robot.dimensions.wheel_separation_m, preset=robot.preset)
+    return plant_facts(
+        scenario.backend, robot.dimensions.wheel_separation_m, preset=robot.preset, drive=robot.drive_facts
+    )
 
 
 def ramp_accel_mps2(facts: PlantFacts, parts: dict[str, bool]) -> float:

@@ -1,17 +1,28 @@
 """What the robust layer assumes about each backend's plant, with where each number comes from.
 
 Pure Python (no MuJoCo). The physics numbers are per robot preset (``robot.preset``), measured
-on the model generated from the preset's numbers (``geofence_mujoco.physics.robot``) with
-``scripts/plant_identification.py``, which writes ``reports/plant_identification.json``
-(``presets.<name>``); the README's diagnosis table shows what each one does to the closed loop.
+on the model generated from the preset's numbers (``geofence_mujoco.physics.robot``) by
+``geofence-mujoco identify`` (:mod:`geofence_mujoco.physics.identify`;
+``scripts/plant_identification.py`` writes every preset's into
+``reports/plant_identification.json``, ``presets.<name>``); the README's diagnosis table shows
+what each one does to the closed loop.
+
+A robot whose dimensions differ from its preset's gets its own numbers in a *facts file*
+(:func:`write_facts_file`, :func:`read_facts_file`): a small JSON object written by
+``geofence-mujoco identify SCENARIO.yaml`` and named by a scenario's ``robot.plant_facts``.
 """
 
 from __future__ import annotations
 
+import json
 import math
-from typing import NamedTuple
+import os
+import stat
+import tempfile
+from pathlib import Path
+from typing import Any, NamedTuple
 
-from geofence_mujoco.errors import ConfigError
+from geofence_mujoco.errors import ConfigError, OutputError
 from geofence_mujoco.robots.presets import DEFAULT_PRESET, PRESET_NAMES
 
 KHEPERA_WHEEL_ACCEL_MPS2 = 2.74
@@ -116,7 +127,9 @@ PHYSICS_DRIVES: dict[str, DriveFacts] = {
 """Each robot preset's drive on the physics backend, keyed by preset name."""
 
 
-def plant_facts(backend: str, wheel_separation_m: float, preset: str = DEFAULT_PRESET) -> PlantFacts:
+def plant_facts(
+    backend: str, wheel_separation_m: float, preset: str = DEFAULT_PRESET, drive: DriveFacts | None = None
+) -> PlantFacts:
     """The facts of the ``kinematic`` (ideal unicycle) or ``physics`` (MuJoCo robot) plant.
 
     Args:
@@ -124,15 +137,18 @@ def plant_facts(backend: str, wheel_separation_m: float, preset: str = DEFAULT_P
         wheel_separation_m: The robot's wheel separation [m]: the turn-rate change the wheels'
             acceleration limit allows is 2 x accel / separation.
         preset: The robot preset whose measured drive the physics plant has.
+        drive: The physics plant's measured drive (a facts file's), used instead of the
+            preset's; None for the preset's (:data:`PHYSICS_DRIVES`).
 
     Raises:
-        ConfigError: ``preset`` is not a preset name (physics backend only).
+        ConfigError: ``preset`` is not a preset name (physics backend, no ``drive``).
     """
     if backend == "kinematic":
         return PlantFacts(0.0, math.inf, math.inf, math.inf, 0.0)
-    if preset not in PHYSICS_DRIVES:
-        raise ConfigError("robot.preset", preset, f"must be one of {', '.join(PRESET_NAMES)}")
-    drive = PHYSICS_DRIVES[preset]
+    if drive is None:
+        if preset not in PHYSICS_DRIVES:
+            raise ConfigError("robot.preset", preset, f"must be one of {', '.join(PRESET_NAMES)}")
+        drive = PHYSICS_DRIVES[preset]
     return PlantFacts(
         drive.turn_lag_s,
         2.0 * drive.wheel_accel_mps2 / wheel_separation_m,
@@ -140,3 +156,184 @@ def plant_facts(backend: str, wheel_separation_m: float, preset: str = DEFAULT_P
         drive.wheel_accel_mps2,
         drive.slip_time_s,
     )
+
+
+# --- the facts file ------------------------------------------------------------------------
+
+FACTS_TOOL = "geofence-mujoco"
+"""The ``tool`` of a facts file: how this tool recognises a file it wrote."""
+FACTS_KIND = "plant_facts"
+"""The ``kind`` of a facts file."""
+FACTS_FORMAT = 1
+"""The facts-file format this version writes and reads."""
+MAX_FACTS_BYTES = 1 << 20
+"""A facts file larger than this is not read [bytes]."""
+DRIVE_RANGES: dict[str, tuple[float, float]] = {
+    "wheel_accel_mps2": (1e-6, 1e4),
+    "turn_lag_s": (0.0, 10.0),
+    "max_heading_gain_per_s": (1e-6, 1e6),
+    "slip_time_s": (-10.0, 10.0),
+}
+"""Each :class:`DriveFacts` field's accepted range in a facts file [its unit], bounds included:
+wide enough for any robot, narrow enough to refuse a file whose numbers are not a drive's."""
+DIMENSION_FIELDS = (
+    "wheel_radius_m",
+    "wheel_separation_m",
+    "body_radius_m",
+    "body_height_m",
+    "mass_kg",
+    "wheel_speed_limit_mps",
+)
+"""The robot dimensions a facts file records (those of ``RobotDimensions``)."""
+
+
+class FactsFile(NamedTuple):
+    """A facts file's content: the measured drive and the robot it was measured on."""
+
+    drive: DriveFacts
+    preset: str
+    """The robot preset of the identified scenario (its model's layout and servo)."""
+    dimensions: dict[str, float]
+    """The dimensions in force when it was measured (:data:`DIMENSION_FIELDS`) [m, kg, m/s]."""
+    versions: dict[str, str]
+    """The package versions it was measured with (``geofence_mujoco.provenance.versions``)."""
+    details: dict[str, Any]
+    """What else the identification measured and how (plain data, not read by the tool)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The file's JSON object."""
+        return {
+            "tool": FACTS_TOOL,
+            "kind": FACTS_KIND,
+            "format": FACTS_FORMAT,
+            "preset": self.preset,
+            "dimensions": dict(self.dimensions),
+            "drive": self.drive._asdict(),
+            "versions": dict(self.versions),
+            "details": self.details,
+        }
+
+
+def read_facts_file(path: str | os.PathLike[str], field: str = "robot.plant_facts") -> FactsFile:
+    """The facts file at ``path`` (written by :func:`write_facts_file`).
+
+    Raises:
+        ConfigError: naming ``field``, when the file is missing, not a regular file, too large,
+            not this tool's facts file or holds a number out of :data:`DRIVE_RANGES`.
+    """
+    shown = os.fspath(path)
+    data = _load_json(Path(shown), field, shown)
+    if not isinstance(data, dict) or data.get("tool") != FACTS_TOOL or data.get("kind") != FACTS_KIND:
+        raise ConfigError(field, shown, "is not a plant facts file (write one with geofence-mujoco identify)")
+    if data.get("format") != FACTS_FORMAT:
+        raise ConfigError(
+            field, shown, f"has facts format {data.get('format')!r}; this version reads {FACTS_FORMAT}"
+        )
+    drive_data, dims = data.get("drive"), data.get("dimensions")
+    if not isinstance(drive_data, dict) or not isinstance(dims, dict):
+        raise ConfigError(field, shown, "lacks its 'drive' or 'dimensions' mapping")
+    drive = DriveFacts(
+        **{name: _ranged(drive_data, name, DRIVE_RANGES[name], field, shown) for name in DriveFacts._fields}
+    )
+    dimensions = {name: _ranged(dims, name, (0.0, math.inf), field, shown) for name in DIMENSION_FIELDS}
+    preset = data.get("preset")
+    if preset not in PRESET_NAMES:
+        raise ConfigError(field, shown, f"names preset {preset!r}, not one of {', '.join(PRESET_NAMES)}")
+    versions, details = data.get("versions"), data.get("details")
+    return FactsFile(
+        drive,
+        preset,
+        dimensions,
+        versions if isinstance(versions, dict) else {},
+        details if isinstance(details, dict) else {},
+    )
+
+
+def _load_json(path: Path, field: str, shown: str) -> Any:
+    """The JSON value of a regular file of at most :data:`MAX_FACTS_BYTES` bytes."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise ConfigError(field, shown, "file not found (write it with geofence-mujoco identify)") from None
+    except OSError as err:
+        raise ConfigError(field, shown, f"cannot be read ({err.strerror or err})") from None
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise ConfigError(field, shown, "is not a regular file (a folder, FIFO or device)")
+        try:
+            raw = fh.read(MAX_FACTS_BYTES + 1)
+        except OSError as err:
+            raise ConfigError(field, shown, f"cannot be read ({err.strerror or err})") from None
+    if len(raw) > MAX_FACTS_BYTES:
+        raise ConfigError(field, shown, f"is larger than {MAX_FACTS_BYTES} bytes; not read")
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError, RecursionError):
+        raise ConfigError(
+            field, shown, "is not valid JSON (a plant facts file of geofence-mujoco identify)"
+        ) from None
+
+
+def _ranged(data: dict, name: str, bounds: tuple[float, float], field: str, shown: str) -> float:
+    """``data[name]`` as a finite float in ``bounds`` (inclusive), else a ConfigError."""
+    value = data.get(name)
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or not bounds[0] <= value <= bounds[1]:
+        raise ConfigError(
+            field, shown, f"has {name} = {value!r}; must be a number in [{bounds[0]:g}, {bounds[1]:g}]"
+        )
+    return float(value)
+
+
+def written_by_this_tool(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is a regular file holding a facts file of this tool (any format)."""
+    try:
+        data = _load_json(Path(path), "facts", os.fspath(path))
+    except ConfigError:
+        return False
+    return isinstance(data, dict) and data.get("tool") == FACTS_TOOL and data.get("kind") == FACTS_KIND
+
+
+def check_facts_destination(path: str | os.PathLike[str], flag: str = "--out") -> Path:
+    """``path`` if a facts file may be written there: new, or a facts file this tool wrote.
+
+    Raises:
+        OutputError: an existing folder, link or file this tool did not write (never replaced),
+            a name not ending in ``.json``, or a folder that does not exist or cannot be written.
+    """
+    shown = os.fspath(path)
+    target = Path(shown)
+    if target.suffix != ".json" or "\0" in shown:
+        raise OutputError(flag, shown, "must be a file path ending in .json")
+    if target.is_symlink() or (target.exists() and not target.is_file()):
+        raise OutputError(flag, shown, "exists and is not a regular file; give a file name")
+    if target.exists() and not written_by_this_tool(target):
+        raise OutputError(
+            flag, shown, "is an existing file this tool did not write; it is never replaced: give a new name"
+        )
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(flag, shown, f"lies in {folder}, which is not an existing folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(flag, shown, f"cannot be written: no write permission in {folder}")
+    return target
+
+
+def write_facts_file(path: str | os.PathLike[str], facts: FactsFile, flag: str = "--out") -> Path:
+    """Write ``facts`` to ``path`` atomically (a temporary file beside it, then a rename), after
+    :func:`check_facts_destination`.
+
+    Raises:
+        OutputError: ``path`` may not or cannot be written (it is left as it was).
+    """
+    target = check_facts_destination(path, flag)
+    text = json.dumps(facts.to_dict(), indent=1) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, target)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise OutputError(flag, os.fspath(path), f"cannot be written ({err.strerror or err})") from None
+    return target

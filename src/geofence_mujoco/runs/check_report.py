@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
-from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.config.schema import DIMENSION_KEYS, Scenario
 from geofence_mujoco.core.bounds import thm6_bounds
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.wheels import turn_rate_range_radps
 from geofence_mujoco.loop.assembly import ROBUST_PARTS, make_law, robust_setup, start_pose
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
+from geofence_mujoco.robots.presets import PRESETS
 from geofence_mujoco.runs.resources import describe_need, estimate_run
 from geofence_mujoco.runs.results import CheckResult
 
@@ -58,12 +60,39 @@ def body_warnings(scenario: Scenario) -> list[str]:
 def robot_warnings(scenario: Scenario) -> list[str]:
     """What ``check`` can tell in advance about the robot: its body against the fence
     (:func:`body_warnings`), and on physics a turn on the orbit whose sideways acceleration
-    v^2 / r_d tips it over a wheel or makes its wheels slide."""
+    v^2 / r_d tips it over a wheel or makes its wheels slide, and plant facts (the robust
+    layer's drive numbers) measured on other dimensions than the robot's: the preset's, when
+    an explicit ``robot.*`` dimension differs from the preset's and no ``robot.plant_facts`` is
+    named, or a facts file's, when its dimensions differ from the robot's. Every dimension
+    counts: each changes what ``identify`` measures (body radius and wheel-speed limit too:
+    the shell's mass and inertia, and the commands the measurement scales to the limit)."""
     if scenario.backend != "physics":
         return body_warnings(scenario)
-    dims = scenario.robot.dimensions
-    accel = scenario.robot.speed**2 / scenario.geometry.orbit.radius
+    robot = scenario.robot
+    dims = robot.dimensions
+    accel = robot.speed**2 / scenario.geometry.orbit.radius
     warnings = body_warnings(scenario)
+    preset_dims = dataclasses.asdict(PRESETS[robot.preset])
+    given = dataclasses.asdict(dims)
+    if robot.facts_file is None:
+        changed = [
+            key for key, field in DIMENSION_KEYS.items() if not math.isclose(given[field], preset_dims[field])
+        ]
+        if changed:
+            warnings.append(
+                f"the robust layer's plant facts are the {robot.preset} preset's, but robot."
+                f"{', robot.'.join(changed)} differ from it; geofence-mujoco identify SCENARIO.yaml "
+                "measures this robot's own (then name the file in robot.plant_facts)"
+            )
+    else:
+        facts = robot.facts_file
+        changed = [k for k, f in DIMENSION_KEYS.items() if not math.isclose(facts.dimensions[f], given[f])]
+        changed += ["preset"] if facts.preset != robot.preset else []
+        if changed:
+            warnings.append(
+                f"robot.plant_facts was measured on a {facts.preset} whose robot.{', robot.'.join(changed)} "
+                "differ from this robot's; run geofence-mujoco identify SCENARIO.yaml again"
+            )
     if accel >= tip_accel_mps2(dims):
         warnings.append(
             f"the orbit's turn needs a sideways acceleration v^2/r_d = {accel:.3g} m/s^2; the robot tips "
