@@ -81,7 +81,8 @@ def robot_warnings(scenario: Scenario) -> list[str]:
         if changed:
             warnings.append(
                 f"the robust layer's plant facts are the {robot.preset} preset's, but robot."
-                f"{', robot.'.join(changed)} differ from it; geofence-mujoco identify SCENARIO.yaml "
+                f"{', robot.'.join(changed)} {'differs' if len(changed) == 1 else 'differ'} from it; "
+                "geofence-mujoco identify SCENARIO.yaml "
                 "measures this robot's own (then name the file in robot.plant_facts)"
             )
     else:
@@ -91,7 +92,8 @@ def robot_warnings(scenario: Scenario) -> list[str]:
         if changed:
             warnings.append(
                 f"robot.plant_facts was measured on a {facts.preset} whose robot.{', robot.'.join(changed)} "
-                "differ from this robot's; run geofence-mujoco identify SCENARIO.yaml again"
+                f"{'differs' if len(changed) == 1 else 'differ'} from this robot's; "
+                "run geofence-mujoco identify SCENARIO.yaml again"
             )
     if accel >= tip_accel_mps2(dims):
         warnings.append(
