@@ -20,7 +20,7 @@ from geofence_mujoco.errors import Judged, judged_exit_code
 from geofence_mujoco.sweep import containment_map
 from test_sweep import SMALL_SWEEP, write_sweep
 
-COMMANDS = ("check", "run", "compare", "view", "sweep", "map")
+COMMANDS = ("check", "run", "compare", "view", "sweep", "map", "identify")
 LOADER = {"sweep": "load_sweep"}
 """The name each command module loads its input with (default ``load_scenario``)."""
 WEAK_BARRIER = scenario_dict(duration=2.0, controller={"rate_hz": 100, "kappa": 0.0005})

@@ -14,7 +14,7 @@ from conftest import SCENARIOS, scenario_dict
 from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import ConfigError, SimulationError
-from geofence_mujoco.loop.assembly import build_loop, check_start, make_law
+from geofence_mujoco.loop.assembly import build_loop, check_start, make_law, robust_setup
 from geofence_mujoco.physics.backend import MAX_TILT_DEG, PhysicsPlant
 from geofence_mujoco.runs.check_report import a_priori
 from geofence_mujoco.runs.runner import make_plant, simulate
@@ -74,7 +74,13 @@ def test_falling_robot_ends_the_run_with_exit_3(tmp_path, capsys):
 
 
 def test_wheel_off_the_floor_ends_the_run_and_keeps_only_earlier_rows():
-    scenario = _khepera("physics.start_at_speed=true", "robot.speed=50", "robot.wheel_speed_limit=100")
+    # 50 m/s leaves no sampled-data barrier on this drive (the hold term is inf): margin off
+    scenario = _khepera(
+        "physics.start_at_speed=true",
+        "robot.speed=50",
+        "robot.wheel_speed_limit=100",
+        "controller.robust.sampled_margin=false",
+    )
     sim = simulate(scenario)
     assert sim.summary.status == "simulation_error"
     assert "wheel left the floor" in sim.summary.error
@@ -82,7 +88,9 @@ def test_wheel_off_the_floor_ends_the_run_and_keeps_only_earlier_rows():
 
 
 def test_check_warns_about_a_turn_that_tips_or_slides_the_robot():
-    fast = a_priori(_khepera("robot.speed=5", "robot.wheel_speed_limit=100"))
+    fast = a_priori(
+        _khepera("robot.speed=5", "robot.wheel_speed_limit=100", "controller.robust.sampled_margin=false")
+    )
     assert any("tips" in w for w in fast.robot_warnings)
     assert any("slide" in w for w in fast.robot_warnings)
     assert a_priori(_khepera()).robot_warnings == ()
@@ -204,12 +212,13 @@ def test_replace_names_the_dotted_field(section, change, field):
 
 
 def test_check_prints_the_comparison_that_holds(capsys):
+    delta = f"{robust_setup(_khepera()).delta_robust:.6g}"
     assert main(["check", str(KHEPERA), "--set", "robot.start.heading_deg=150"]) == 1
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("|E(0)|"))
-    assert "INFEASIBLE (>= delta' = 0.130445)" in line
+    assert f"INFEASIBLE (>= delta' = {delta})" in line
     assert main(["check", str(KHEPERA)]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("|E(0)|"))
-    assert "feasible (< delta' = 0.130445)" in line
+    assert f"feasible (< delta' = {delta})" in line
 
 
 def test_intersecting_fence_is_told_with_centres_radii_and_gap():

@@ -321,7 +321,7 @@ def test_launch_from_rest_at_the_window_edge_needs_speed_feedback_and_ramp(off, 
     base = load_scenario(EXPERIMENT, parts_off)
     window = heading_window(make_law(base), base.robot.start.x, base.robot.start.y)
     ((low, _),) = window.intervals_deg()
-    overrides = [f"robot.start.heading_deg={low + 0.05}", "duration=3", *parts_off]
+    overrides = [f"robot.start.heading_deg={low + 0.001}", "duration=3", *parts_off]
     s = run_scenario(load_scenario(EXPERIMENT, overrides), None, progress=False).summary
     assert (s.max_E_over_delta_T >= 1.0) is crosses, s.max_E_over_delta_T
 
@@ -335,7 +335,7 @@ def test_the_margin_is_continuous_in_the_wheel_limit():
     bound (with the gain cap in force) is below both wheel ranges, so no branch switches."""
     at_100 = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=100"]))
     at_inf = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=.inf"]))
-    assert at_100.margin == at_inf.margin
+    assert at_100.margin._replace(wheel_turn_rate_max_radps=math.inf) == at_inf.margin
     assert math.isfinite(at_inf.margin.total) and at_inf.margin.total < 0.05 * at_inf.delta_T
     # and the margin does follow a limit that binds: 0.814 m/s wheels turn the robot slower
     tight = robust_setup(load_scenario(EXAMPLE_1["small"], [*LAYER_ON, "robot.wheel_speed_limit=1.2"]))

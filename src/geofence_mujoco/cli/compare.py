@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from geofence_mujoco.cli import options
-from geofence_mujoco.cli.console import announce
+from geofence_mujoco.cli.console import announce, print_warnings
 from geofence_mujoco.cli.run import refuse_contradicting_video
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import judged_exit_code
@@ -53,6 +53,8 @@ def compare(args: argparse.Namespace) -> int:
         first, second, out_dir, video=not args.no_video, video_path=args.video, progress=args.progress
     )
     report = comparison.report
+    for scenario in (first, second):
+        print_warnings(scenario)
     for label, figures in report["variants"].items():
         verdict = "stayed inside" if figures["contained"] else "LEFT THE FENCE"
         print(

@@ -6,6 +6,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from geofence_mujoco.errors import one_line
+from geofence_mujoco.runs.check_report import run_warnings
 from geofence_mujoco.runs.resources import ANNOUNCE_TIME_S, check_run_budget
 
 if TYPE_CHECKING:
@@ -18,6 +19,13 @@ def announce(scenario: Scenario, *, video: bool) -> None:
     estimate = check_run_budget(scenario, video=video)
     if estimate.time_s > ANNOUNCE_TIME_S:
         print(f"note: {scenario.name} will need {estimate.describe()}", file=sys.stderr)
+
+
+def print_warnings(scenario: Scenario) -> None:
+    """``check``'s warnings about a scenario that ran (stderr, after the run: a run refused for
+    its input prints one line only)."""
+    for warning in run_warnings(scenario):
+        print(one_line(f"warning: {warning}"), file=sys.stderr)
 
 
 def print_verdict(s: RunSummary, tail: str) -> None:

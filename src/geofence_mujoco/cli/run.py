@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from geofence_mujoco.cli import options
-from geofence_mujoco.cli.console import announce, print_verdict
+from geofence_mujoco.cli.console import announce, print_verdict, print_warnings
 from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.errors import UsageError
 from geofence_mujoco.runs.output import default_out
@@ -54,5 +54,6 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=args.progress,
     )
+    print_warnings(scenario)
     print_verdict(outcome.summary, f"-> {outcome.out_dir}")
     return outcome.exit_code

@@ -93,7 +93,7 @@ class MarginTerms(NamedTuple):
     noise: float
     """NOISE_SIGMAS standard deviations of the loop's answer to pose noise (statistical)."""
     hold: float
-    """How far |E| can rise over one hold, plant lag and predicted latency (worst case)."""
+    """How far |E| can rise over one hold window, with the plant lag (worst case)."""
     latency: float
     """Uncompensated latency: the pose is that much old (worst case)."""
     total: float
@@ -108,8 +108,9 @@ class MarginTerms(NamedTuple):
     gain_per_s: float
     """The largest barrier gain in force, g (the cap, or kappa / (floor delta^2) without one)."""
     command_age_s: float
-    """H = plant lag (+ a command step at the drive's turn-acceleration limit, + uncompensated
-    latency) + hold: the oldest pose a command in force was computed from [s]."""
+    """H = plant lag (or a command step at the drive's turn-acceleration limit, if longer; plus
+    uncompensated latency) + hold: the age of the oldest pose a command in force was computed
+    from [s]."""
     gain_horizon: float
     """g H: the one-hold argument needs it at most :data:`MAX_GAIN_HORIZON`."""
 
@@ -206,12 +207,14 @@ def sampled_margin(
     lip = lipschitz_position(law)
     command_rate = rates.feedforward_rate_radps2 + gain_per_s * rates.projection_rate_per_s / sigma
     step = min(2.0 * rates.turn_rate_max_radps, command_rate * hold_s)
-    lag = lag_s + (step / turn_accel_max_radps2 if math.isfinite(turn_accel_max_radps2) else 0.0)
+    # The lag was identified on a turn-rate step of its own size; a larger step takes as long
+    # as the drive's turn-acceleration limit needs for it.
+    lag = max(lag_s, step / turn_accel_max_radps2 if math.isfinite(turn_accel_max_radps2) else 0.0)
     if not latency_compensated:
         lag += latency_s
     end = lag + hold_s
     rise2 = window_rise_sq(law, rates, gain_per_s, lag, hold_s)
-    hold = delta - math.sqrt(delta * delta - rise2) if rise2 < delta * delta else math.inf
+    hold = _rise_in_error(delta, rise2)
     averaging = noise_averaging(gain_per_s, hold_s)
     std_position = lip * position_noise_std_m
     std_heading = sigma * heading_noise_std_rad
@@ -239,6 +242,12 @@ def sampled_margin(
         command_age_s=end,
         gain_horizon=gain_per_s * end,
     )
+
+
+def _rise_in_error(delta: float, rise2: float) -> float:
+    """delta - sqrt(delta^2 - rise2): how far below delta |E| must be for |E|^2 to rise by
+    rise2 and stay below delta (inf where no level is low enough)."""
+    return delta - math.sqrt(delta * delta - rise2) if rise2 < delta * delta else math.inf
 
 
 def window_rise_sq(

@@ -136,6 +136,8 @@ class PhysicsPlant:
         self._site = self.model.site(n.pose_site).id
         self._dof_left = int(self.model.joint(n.left_wheel_joint).dofadr[0])
         self._dof_right = int(self.model.joint(n.right_wheel_joint).dofadr[0])
+        self._separation_m = scenario.robot.dimensions.wheel_separation_m
+        self._turn_at_first_command = scenario.physics.start_at_speed
         if scenario.physics.start_at_speed:
             self._start_rolling(scenario.robot.speed)
 
@@ -161,9 +163,22 @@ class PhysicsPlant:
         return float(qvel[self._dof_left]) * self._radius_m, float(qvel[self._dof_right]) * self._radius_m
 
     def apply(self, command: WheelCommand) -> None:
-        """Set the velocity actuators' targets [rad/s]."""
+        """Set the velocity actuators' targets [rad/s].
+
+        A plant started at speed (``physics.start_at_speed``, the paper's unicycle) takes its
+        first command as the turn it was already making: the wheels spin at the command and the
+        body turns at its rate, so the loop does not start with a turn-rate step the drive needs
+        its lag to follow (which the paper's unicycle never sees).
+        """
         self.data.ctrl[self._act_left] = command.v_left_mps / self._radius_m
         self.data.ctrl[self._act_right] = command.v_right_mps / self._radius_m
+        if self._turn_at_first_command:
+            self._turn_at_first_command = False
+            root_dof = int(self.model.joint(self.names.root_joint).dofadr[0])
+            self.data.qvel[root_dof + 5] = (command.v_right_mps - command.v_left_mps) / self._separation_m
+            self.data.qvel[self._dof_left] = self.data.ctrl[self._act_left]
+            self.data.qvel[self._dof_right] = self.data.ctrl[self._act_right]
+            mujoco.mj_forward(self.model, self.data)
 
     def advance(self, duration_s: float) -> None:
         """Step the physics for one control period and check its health."""

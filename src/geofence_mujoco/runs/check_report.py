@@ -11,7 +11,7 @@ from geofence_mujoco.core.bounds import thm6_bounds
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.wheels import turn_rate_range_radps
 from geofence_mujoco.loop.assembly import MARGIN_KEYS, ROBUST_PARTS, make_law, robust_setup, start_pose
-from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON
+from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, MarginTerms
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.robots.presets import PRESETS
 from geofence_mujoco.runs.resources import describe_need, estimate_run
@@ -107,6 +107,31 @@ def robot_warnings(scenario: Scenario) -> list[str]:
             f"slide at {slide_accel_mps2():.3g} m/s^2 (the robot cannot hold the orbit)"
         )
     return warnings
+
+
+def margin_warnings(margin: MarginTerms | None) -> list[str]:
+    """Where the sampled-data margin is not the bound it is meant to be (its two conditions)."""
+    if margin is None:
+        return []
+    warnings = []
+    if not margin.fits_wheels:
+        warnings.append(
+            f"the law may ask for {margin.law_turn_rate_max_radps:.3g} rad/s, the wheels give "
+            f"{margin.wheel_turn_rate_max_radps:.3g} rad/s: a saturated command is outside the "
+            "sampled-data margin's argument"
+        )
+    if not margin.condition_holds:
+        warnings.append(
+            f"g H = {margin.gain_horizon:.3g} > {MAX_GAIN_HORIZON:g}: one sampled correction can "
+            "overshoot, so the margin's hold term is not a bound (turn controller.robust.gain_cap on)"
+        )
+    return warnings
+
+
+def run_warnings(scenario: Scenario) -> list[str]:
+    """What ``run`` and ``compare`` print before a run: :func:`robot_warnings` and
+    :func:`margin_warnings`."""
+    return robot_warnings(scenario) + margin_warnings(robust_setup(scenario).margin)
 
 
 def a_priori(scenario: Scenario) -> CheckResult:
