@@ -20,8 +20,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "compare",
         help=SUMMARY,
         description="Run a scenario and a variant of it from the same start; write both run "
-        "folders, compare.json and a side-by-side MP4. Both variants are judged: exit 1 when either "
-        "leaves the fence, 3 when either stops early.",
+        "folders, compare.json, overlay.png (both paths) and a side-by-side MP4. Both variants are "
+        "judged: exit 1 when either leaves the fence, 3 when either stops early.",
     )
     options.add_source(parser, "scenario", "scenario YAML file")
     options.add_set(parser, "robot.speed=0.3")
@@ -29,8 +29,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--against",
         action="append",
         default=None,
-        metavar="KEY=VALUE",
-        help="what the second variant changes (repeatable; default controller.law=baseline)",
+        metavar="KEY=VALUE|LAW",
+        help="what the second variant changes (repeatable; default controller.law=baseline); a law "
+        "name alone (cbf, baseline, mobius) means controller.law=LAW",
     )
     options.add_out(parser, "runs/<name>-compare/")
     options.add_video(parser)
@@ -41,11 +42,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def compare(args: argparse.Namespace) -> int:
     """Run both variants of ``args.source``, print one line each; exit code of the worse one."""
-    from geofence_mujoco.runs.compare import DEFAULT_AGAINST, run_comparison
+    from geofence_mujoco.runs.compare import DEFAULT_AGAINST, expand_against, run_comparison
 
     refuse_contradicting_video(args)
     first = load_scenario(args.source, args.overrides)
-    second = load_scenario(args.source, [*args.overrides, *(args.against or DEFAULT_AGAINST)])
+    against = expand_against(args.against or list(DEFAULT_AGAINST))
+    second = load_scenario(args.source, [*args.overrides, *against])
     for scenario in (first, second):
         announce(scenario, video=not args.no_video)
     out_dir = check_out_dir(args.out if args.out is not None else default_out(first.name, COMPARE_SUFFIX))

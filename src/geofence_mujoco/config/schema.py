@@ -28,9 +28,10 @@ from geofence_mujoco.config.fields import (
     section,
     xy,
 )
+from geofence_mujoco.core.cbf import CbfLaw
 from geofence_mujoco.core.control import DEFAULT_BARRIER_FLOOR, MAX_BARRIER_FLOOR, Direction, Law
 from geofence_mujoco.core.geometry import Circle, GeofenceGeometry, Root
-from geofence_mujoco.core.wheels import Saturation
+from geofence_mujoco.core.wheels import Saturation, turn_rate_range_radps
 from geofence_mujoco.errors import ConfigError, ModelError
 from geofence_mujoco.robots.layout import require_buildable
 from geofence_mujoco.robots.plant_facts import DriveFacts, FactsFile, read_facts_file
@@ -222,6 +223,48 @@ class RobustSpec(Section):
     )
 
 
+CBF_DEFAULT_BARRIER_GAIN_PER_S = 1.0
+"""Default gamma of the CBF law [1/s]: the tuning rule of ``scripts/cbf_tuning.py`` (README
+"The CBF-QP comparison law"), chosen on the Khepera experiment and held fixed elsewhere."""
+CBF_DEFAULT_HEADING_GAIN_PER_S = 1.0
+"""Default k_theta of the CBF law's nominal [1/s]: under the Khepera plant's heading-gain
+limit of 1.5 1/s (``robots.plant_facts``), like the Möbius law's auto kappa (half its cap)."""
+MAX_CBF_GAIN_PER_S = 1e3
+"""Largest barrier and heading gain of the CBF law [1/s]."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CbfSpec(Section):
+    """The CBF-QP comparison law (``controller.law: cbf``; module ``core.cbf``)."""
+
+    PATH: typing.ClassVar[str] = "controller.cbf"
+
+    barrier_gain: float = num(
+        CBF_DEFAULT_BARRIER_GAIN_PER_S,
+        doc="gamma of h_dot >= -gamma (h - h_margin), the linear class-K gain",
+        gt=0.0,
+        le=MAX_CBF_GAIN_PER_S,
+        unit="1/s",
+    )
+    heading_gain: float = num(
+        CBF_DEFAULT_HEADING_GAIN_PER_S,
+        doc="k_theta of the vector-field nominal: the course error decays as e^(-k_theta t)",
+        gt=0.0,
+        le=MAX_CBF_GAIN_PER_S,
+        unit="1/s",
+    )
+    path_gain: float | str = num_or_auto(
+        AUTO, doc="k of the vector field; auto: 1 / orbit radius", gt=0.0, le=MAX_GAIN, unit="1/m"
+    )
+    turn_radius: float | str = num_or_auto(
+        AUTO,
+        doc="rho, radius of the escape turning circle; auto: 1.25 v / (the wheels' turn-rate range)",
+        gt=0.0,
+        le=MAX_RADIUS_M,
+        unit="m",
+    )
+
+
 @dataclass(frozen=True, kw_only=True)
 class ControllerSpec(Section):
     """The Möbius barrier law and its loop."""
@@ -238,7 +281,9 @@ class ControllerSpec(Section):
         100.0, doc="measure-and-command rate, zero-order hold; divides 1/physics.timestep", ge=1.0,
         le=10000.0, unit="Hz",
     )  # fmt: skip
-    law: Law = choice("mobius", Law, doc="the Möbius law, or the barrier-free baseline")
+    law: Law = choice(
+        "mobius", Law, doc="the Möbius law, the barrier-free baseline, or the CBF-QP comparison law (cbf)"
+    )
     baseline_gain: float = num(1.0, doc="k of the baseline law", gt=0.0, le=MAX_GAIN, unit="1/m")
     fence_margin: float = num(
         0.0, doc="the controller uses a fence this much smaller", ge=0.0, le=MAX_RADIUS_M, unit="m"
@@ -251,6 +296,7 @@ class ControllerSpec(Section):
     )
     convergence_tol: float = num(0.03, doc="for summary.converged", gt=0.0, le=MAX_RADIUS_M, unit="m")
     robust: RobustSpec = section(RobustSpec, doc="the robust layer; all on by default")
+    cbf: CbfSpec = section(CbfSpec, doc="the CBF-QP law (law: cbf)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -366,6 +412,8 @@ class Scenario(Section):
                 f"must be smaller than geometry.fence.radius = {fence.radius:g} m",
             )
         _ = self.law_geometry
+        if self.controller.law == "cbf":
+            _ = cbf_law(self)
         self._require_body_inside()
 
     def _require_buildable_robot(self) -> None:
@@ -457,6 +505,57 @@ def law_geometry(scenario: Scenario) -> GeofenceGeometry:
             f"orbit ({err.reason})",
         ) from None
     return geometry
+
+
+CBF_FIELDS = {
+    "turn_radius_m": "controller.cbf.turn_radius",
+    "path_gain_per_m": "controller.cbf.path_gain",
+    "heading_gain_per_s": "controller.cbf.heading_gain",
+    "barrier_gain_per_s": "controller.cbf.barrier_gain",
+    "h_margin_m2": "controller.robust.sampled_margin",
+    "orbit": "controller.cbf.turn_radius",
+    "speed_mps": "robot.speed",
+    "omega_max_radps": "robot.wheel_speed_limit",
+}
+"""The scenario field of each quantity :class:`~geofence_mujoco.core.cbf.CbfLaw` names in a
+:class:`ModelError` (an orbit outside the barrier's safe set is cured by a smaller rho)."""
+
+
+def cbf_law(scenario: Scenario, **changes: Any) -> CbfLaw:
+    """The CBF-QP law of ``scenario`` (``controller.cbf``): the fence shrunk by
+    ``controller.fence_margin``, the orbit, speed and direction, omega_max the wheels'
+    turn-rate range at ``robot.speed`` (inf for unlimited wheels); ``changes`` replace
+    :class:`~geofence_mujoco.core.cbf.CbfLaw` fields (the robust layer's gains and h margin).
+
+    Raises:
+        ConfigError: the law cannot be built, naming the key that changes it.
+    """
+    geo, robot, spec = scenario.geometry, scenario.robot, scenario.controller.cbf
+    dims = robot.dimensions
+    fields: dict[str, Any] = {
+        "fence": Circle(geo.fence.center, geo.fence.radius - scenario.controller.fence_margin),
+        "orbit": Circle(geo.orbit.center, geo.orbit.radius),
+        "speed_mps": robot.speed,
+        "direction": geo.orbit.direction,
+        "path_gain_per_m": None if spec.path_gain == AUTO else float(spec.path_gain),
+        "heading_gain_per_s": spec.heading_gain,
+        "barrier_gain_per_s": spec.barrier_gain,
+        "turn_radius_m": None if spec.turn_radius == AUTO else float(spec.turn_radius),
+        "omega_max_radps": turn_rate_range_radps(
+            robot.speed, dims.wheel_speed_limit_mps, dims.wheel_separation_m
+        ),
+        **changes,
+    }
+    try:
+        return CbfLaw(**fields)
+    except ModelError as err:
+        key = CBF_FIELDS.get(err.quantity or "", "controller.cbf")
+        value = spec.turn_radius if key == "controller.cbf.turn_radius" else err.value
+        if scenario.controller.fence_margin > 0.0 and err.quantity in ("orbit", "turn_radius_m"):
+            reason = f"{err.reason} (the fence used is shrunk by controller.fence_margin)"
+        else:
+            reason = err.reason
+        raise ConfigError(key, value, reason) from None
 
 
 def plain_data(value: Any) -> Any:

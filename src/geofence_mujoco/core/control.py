@@ -37,7 +37,7 @@ from geofence_mujoco.errors import ModelError
 Direction = Literal["ccw", "cw"]
 """Circulation on the orbit: counter-clockwise or clockwise."""
 DIRECTIONS: tuple[Direction, ...] = get_args(Direction)
-Law = Literal["mobius", "baseline"]
+Law = Literal["mobius", "baseline", "cbf"]
 """The turn-rate laws: the Möbius barrier law (this module) or the barrier-free baseline."""
 LAWS: tuple[Law, ...] = get_args(Law)
 

@@ -17,13 +17,16 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 from geofence_mujoco.config.fields import AUTO
-from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.config.schema import Scenario, cbf_law
 from geofence_mujoco.core.baseline import BaselineLaw
+from geofence_mujoco.core.cbf import CbfLaw, is_feasible_start
+from geofence_mujoco.core.cbf import heading_window as cbf_heading_window
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.core.wheels import Drive, turn_rate_range_radps
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
+from geofence_mujoco.loop.cbf_controller import CBF_ROBUST_PARTS, CbfController, CbfSetup, cbf_h_margin
 from geofence_mujoco.loop.closed_loop import ClosedLoop, Plant
 from geofence_mujoco.loop.controller import Controller, LawController
 from geofence_mujoco.loop.prealign import PrealignLaw
@@ -265,12 +268,15 @@ def make_drive(scenario: Scenario) -> Drive:
 
 def make_controller(scenario: Scenario, law: MobiusLaw, setup: RobustSetup | None = None) -> Controller:
     """The controller that drives the robot: the Möbius ``law`` itself, the Möbius law behind
-    :class:`~geofence_mujoco.loop.robust.RobustLaw` (the robust layer on), or the baseline.
+    :class:`~geofence_mujoco.loop.robust.RobustLaw` (the robust layer on), the baseline, or
+    the CBF-QP law (:func:`make_cbf_controller`).
 
     The Möbius law is built for every scenario (``law``): it defines delta_T and |E|, which
     are logged and judged for the baseline too.
     """
     drive = make_drive(scenario)
+    if scenario.controller.law == "cbf":
+        return make_cbf_controller(scenario, drive)
     if scenario.controller.law != "mobius":
         geo = scenario.geometry
         baseline = BaselineLaw(
@@ -287,6 +293,99 @@ def make_controller(scenario: Scenario, law: MobiusLaw, setup: RobustSetup | Non
     facts = scenario_plant_facts(scenario)
     return RobustLaw(
         law,
+        drive,
+        scenario.control_period_s,
+        scenario.sensors.latency_steps,
+        course_compensation=parts["course_compensation"],
+        latency_compensation=parts["latency_compensation"],
+        speed_feedback=parts["speed_feedback"],
+        ramp_accel_mps2=ramp_accel_mps2(facts, parts),
+        prior_tau_slip_s=facts.slip_time_s,
+    )
+
+
+def cbf_setup(scenario: Scenario) -> CbfSetup:
+    """What ``controller.robust`` does for the CBF law (``controller.law: cbf``), resolved to
+    numbers: the parts that transfer (:mod:`~geofence_mujoco.loop.cbf_controller`), gamma and
+    k_theta under the gain limit, and h_margin.
+
+    Raises:
+        ConfigError: the margin leaves the orbit outside the tightened safe set, naming the key
+            that changes its larger part.
+    """
+    ctrl, sensors = scenario.controller, scenario.sensors
+    spec = ctrl.robust
+    enabled = spec.enabled and ctrl.law == "cbf"
+    parts = {name: enabled and getattr(spec, name) for name in CBF_ROBUST_PARTS}
+    facts = scenario_plant_facts(scenario)
+    if parts["course_compensation"]:
+        parts["course_compensation"] = facts.slip_time_s != 0.0
+    plant_limit = min(
+        facts.max_heading_gain_per_s, hold_gain_limit(scenario.control_period_s, sensors.latency_steps)
+    )
+    cap = (plant_limit if spec.max_gain == AUTO else float(spec.max_gain)) if parts["gain_cap"] else math.inf
+    law = cbf_law(
+        scenario,
+        barrier_gain_per_s=min(ctrl.cbf.barrier_gain, cap),
+        heading_gain_per_s=min(ctrl.cbf.heading_gain, cap),
+    )
+    margin = None
+    if parts["sampled_margin"]:
+        margin = cbf_h_margin(
+            law,
+            position_noise_std_m=sensors.position_noise_std,
+            heading_noise_std_rad=math.radians(sensors.heading_noise_std_deg),
+            hold_s=scenario.control_period_s,
+            lag_s=facts.lag_s,
+            latency_s=sensors.latency_steps * scenario.control_period_s,
+            latency_compensated=parts["latency_compensation"],
+        )
+        if margin.total >= margin.room:
+            key, value = (
+                ("controller.rate_hz", ctrl.rate_hz)
+                if margin.hold >= margin.noise
+                else ("sensors.position_noise_std", sensors.position_noise_std)
+            )
+            raise ConfigError(
+                key,
+                value,
+                f"gives the CBF law an h margin of {margin.total:.3g} m^2 (hold {margin.hold:.3g}, noise "
+                f"{margin.noise:.3g}), at least the {margin.room:.3g} m^2 the orbit leaves inside the "
+                "barrier; change it, lower controller.cbf.turn_radius, or set "
+                "controller.robust.sampled_margin: false",
+            )
+    return CbfSetup(
+        enabled,
+        parts,
+        cap,
+        law.barrier_gain_per_s,
+        law.heading_gain_per_s,
+        law.turn_radius_m,
+        law.omega_max_radps,
+        law.guaranteed,
+        margin.total if margin is not None else 0.0,
+        margin,
+    )
+
+
+def make_cbf_law(scenario: Scenario, setup: CbfSetup | None = None) -> CbfLaw:
+    """The CBF-QP law of a scenario with the gains and h margin of its :func:`cbf_setup`."""
+    setup = setup or cbf_setup(scenario)
+    return cbf_law(
+        scenario,
+        barrier_gain_per_s=setup.barrier_gain_per_s,
+        heading_gain_per_s=setup.heading_gain_per_s,
+        h_margin_m2=setup.h_margin_m2,
+    )
+
+
+def make_cbf_controller(scenario: Scenario, drive: Drive, setup: CbfSetup | None = None) -> CbfController:
+    """The CBF law behind the robust parts that transfer to it (:func:`cbf_setup`)."""
+    setup = setup or cbf_setup(scenario)
+    parts = setup.parts
+    facts = scenario_plant_facts(scenario)
+    return CbfController(
+        make_cbf_law(scenario, setup),
         drive,
         scenario.control_period_s,
         scenario.sensors.latency_steps,
@@ -320,8 +419,12 @@ def check_start(scenario: Scenario, law: MobiusLaw) -> bool:
 
     Returns:
         True if the start heading is infeasible and ``robot.prealign`` is on; always False
-        for the baseline law, which has no feasible set.
+        for the baseline law, which has no feasible set, and for the CBF law
+        (:func:`check_cbf_start`).
     """
+    if scenario.controller.law == "cbf":
+        check_cbf_start(scenario)
+        return False
     if scenario.controller.law != "mobius":
         return False
     x, y, heading = start_pose(scenario)
@@ -342,6 +445,43 @@ def check_start(scenario: Scenario, law: MobiusLaw) -> bool:
         f"(|E(0)| >= {_delta_name(law)} = {law.barrier_delta:.4g}); feasible headings at this position: "
         f"{intervals} deg (best {math.degrees(window.best_heading_rad):.2f}); pick one or set "
         "robot.prealign: true"
+    )
+
+
+def check_cbf_start(scenario: Scenario, law: CbfLaw | None = None) -> None:
+    """Refuse a start outside the CBF law's safe set h_c >= h_margin (or in conflict there).
+
+    The in-place pre-alignment aims at the Möbius law's best heading
+    (:class:`~geofence_mujoco.loop.prealign.PrealignLaw`), not the barrier's, so the CBF law does
+    not pre-align: an infeasible start is refused, naming the feasible headings.
+
+    Raises:
+        InfeasibleStartError: the start cannot be driven from.
+    """
+    law = law or make_cbf_law(scenario)
+    x, y, heading = start_pose(scenario)
+    if is_feasible_start(law, x, y, heading):
+        return
+    window = cbf_heading_window(law, x, y)
+    h, _ = law.barrier(x, y, heading)
+    if not window.intervals_rad:
+        raise InfeasibleStartError(
+            f"robot.start ({x:g}, {y:g}) has no feasible heading for the CBF law: the largest barrier "
+            f"h_c there is {window.max_h_m2:.4g} < h_margin = {law.h_margin_m2:.4g} m^2; move the start "
+            "away from the fence"
+        )
+    intervals = ", ".join(
+        f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]" for lo, hi in window.intervals_rad
+    )
+    if h < law.h_margin_m2:
+        why = f" (h_c(0) = {float(h):.4g} < h_margin = {law.h_margin_m2:.4g} m^2)"
+    else:
+        why = " (the barrier constraint cannot be met within the wheels' turn-rate range)"
+    prealign = " (robot.prealign does not apply to the CBF law)" if scenario.robot.prealign else ""
+    raise InfeasibleStartError(
+        f"robot.start.heading_deg = {scenario.robot.start.heading_deg:g} is infeasible for the CBF law{why}; "
+        f"feasible headings at this position: {intervals} deg (best "
+        f"{math.degrees(window.best_heading_rad):.2f}); pick one{prealign}"
     )
 
 

@@ -8,9 +8,20 @@ from typing import Any
 
 from geofence_mujoco.config.schema import DIMENSION_KEYS, Scenario
 from geofence_mujoco.core.bounds import thm6_bounds
+from geofence_mujoco.core.cbf import heading_window as cbf_heading_window
+from geofence_mujoco.core.cbf import is_feasible_start, turn_rate_bound_radps
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.wheels import turn_rate_range_radps
-from geofence_mujoco.loop.assembly import MARGIN_KEYS, ROBUST_PARTS, make_law, robust_setup, start_pose
+from geofence_mujoco.loop.assembly import (
+    MARGIN_KEYS,
+    ROBUST_PARTS,
+    cbf_setup,
+    make_cbf_law,
+    make_law,
+    robust_setup,
+    start_pose,
+)
+from geofence_mujoco.loop.cbf_controller import CBF_ROBUST_PARTS
 from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, MarginTerms
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.robots.presets import PRESETS
@@ -212,7 +223,74 @@ def a_priori(scenario: Scenario) -> CheckResult:
             E_bound=b.error_abs_max,
             position_bound={"center": list(b.position_center_xy_m), "radius": b.position_radius_m},
         )
+    if scenario.controller.law == "cbf":
+        report["cbf"] = cbf_a_priori(scenario, omega_wheel_max)
     return CheckResult(**report)
+
+
+def cbf_a_priori(scenario: Scenario, omega_wheel_max_radps: float) -> dict[str, Any]:
+    """``check``'s figures of the CBF law: the start under the barrier, the heading window, the
+    turn-rate bound it may ask for against the wheels, ``guaranteed`` and the h margin."""
+    setup = cbf_setup(scenario)
+    law = make_cbf_law(scenario, setup)
+    x, y, heading = start_pose(scenario)
+    h0, _ = law.barrier(x, y, heading)
+    window = cbf_heading_window(law, x, y)
+    bound = turn_rate_bound_radps(law)
+    return {
+        "feasible_start": bool(is_feasible_start(law, x, y, heading)),
+        "h0_m2": float(h0),
+        "heading_window_deg": [[math.degrees(lo), math.degrees(hi)] for lo, hi in window.intervals_rad],
+        "heading_window_width_deg": math.degrees(window.width_rad),
+        "best_heading_deg": math.degrees(window.best_heading_rad),
+        "turn_rate_bound_radps": bound,
+        "omega_wheel_max_radps": omega_wheel_max_radps,
+        "bound_fits_wheels": bound <= omega_wheel_max_radps,
+        "escape_turn_rate_radps": law.speed_mps / law.turn_radius_m,
+        "sampled_floor_m2": setup.margin.sampled_floor if setup.margin is not None else None,
+        **setup.to_dict(),
+    }
+
+
+def cbf_lines(cbf: dict[str, Any]) -> list[str]:
+    """``check``'s lines on the CBF law (:func:`cbf_a_priori`)."""
+    parts = [name for name in CBF_ROBUST_PARTS if cbf[name]]
+    window = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in cbf["heading_window_deg"]) or "none"
+    verdict = "feasible (>=" if cbf["feasible_start"] else "INFEASIBLE (<"
+    fits = "fits" if cbf["bound_fits_wheels"] else "does NOT fit"
+    guaranteed = (
+        "yes: omega_max >= v / rho, the constraint is feasible on the whole safe set"
+        if cbf["guaranteed"]
+        else "NO: omega_max < v / rho, the constraint can conflict with the wheels' bound"
+    )
+    lines = [
+        "law                CBF-QP (turning-circle barrier, vector-field nominal; README "
+        '"The CBF-QP comparison law")',
+        f"cbf robust parts   {'on: ' + (', '.join(parts) or 'no part') if cbf['enabled'] else 'off'}",
+        f"cbf gains          gamma = {cbf['barrier_gain_per_s']:.4g} 1/s, k_theta = "
+        f"{cbf['heading_gain_per_s']:.4g} 1/s (cap {cbf['max_gain_per_s']:.3g} 1/s), rho = "
+        f"{cbf['turn_radius_m']:.4g} m",
+    ]
+    margin = cbf["margin"]
+    if margin is not None:
+        lines.append(
+            f"cbf h margin       {cbf['h_margin_m2']:.4g} m^2 = hold {margin['hold']:.3g} (worst case, "
+            f"commands up to {1000.0 * margin['command_age_s']:.3g} ms old) + noise "
+            f"{margin['noise']:.3g} (statistical, 3 sigma); the orbit leaves {margin['room']:.4g} m^2"
+        )
+    else:
+        lines.append("cbf h margin       0 (sampled_margin off)")
+    lines += [
+        f"cbf start          h_c(0) = {cbf['h0_m2']:.4g} m^2 -> {verdict} h_margin = "
+        f"{cbf['h_margin_m2']:.4g})",
+        f"cbf window         {window} deg (width {cbf['heading_window_width_deg']:.2f}, best "
+        f"{cbf['best_heading_deg']:.2f})",
+        f"cbf |omega| bound  {cbf['turn_rate_bound_radps']:.4g} rad/s; {fits} the wheels (max "
+        f"{cbf['omega_wheel_max_radps']:.4g} rad/s at this speed); escape turn v / rho = "
+        f"{cbf['escape_turn_rate_radps']:.4g} rad/s",
+        f"cbf guaranteed     {guaranteed}",
+    ]
+    return lines
 
 
 MARGIN_PART_NAMES = {
@@ -259,6 +337,8 @@ def margin_lines(robust: dict[str, Any]) -> list[str]:
 def format_report(result: CheckResult) -> str:
     """Human-readable lines of :func:`a_priori`."""
     report = result.to_dict()
+    if report.get("cbf") is not None:
+        return _format_cbf_report(result)
     window = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in report["heading_window_deg"]) or "none"
     lines = [
         f"scenario           {report['scenario']} ({report['backend']} backend)",
@@ -330,6 +410,28 @@ def format_report(result: CheckResult) -> str:
         )
     lines += [f"WARNING            {warning}" for warning in report["robot_warnings"]]
     lines.append(f"note               {report['kappa_note']}")
+    need = describe_need(result.estimate_time_s, result.estimate_memory_bytes)
+    lines.append(f"run estimate       {need} (without video)")
+    return "\n".join(lines)
+
+
+def _format_cbf_report(result: CheckResult) -> str:
+    """Human-readable lines of :func:`a_priori` for the CBF law: the geometry and the Möbius
+    figures that are logged and judged for it too (delta_T, |E(0)|), then :func:`cbf_lines`."""
+    report = result.to_dict()
+    r = report["robot"]
+    lines = [
+        f"scenario           {report['scenario']} ({report['backend']} backend)",
+        f"chosen             {report['root']} root: alpha = {report['alpha']:.6g}, "
+        f"sigma = {report['sigma']:.6g} ({report['direction']})",
+        f"delta_T            {report['delta_T']:.6g} (|E| is logged and judged for the CBF law too)",
+        f"|E(0)|             {report['E0']:.6g}",
+        f"robot              {r['preset']}: wheel radius {r['wheel_radius_m']:g} m, separation "
+        f"{r['wheel_separation_m']:g} m, body radius {r['body_radius_m']:g} m, wheel limit "
+        f"{r['wheel_speed_limit_mps']:g} m/s",
+        *cbf_lines(report["cbf"]),
+    ]
+    lines += [f"WARNING            {warning}" for warning in report["robot_warnings"]]
     need = describe_need(result.estimate_time_s, result.estimate_memory_bytes)
     lines.append(f"run estimate       {need} (without video)")
     return "\n".join(lines)

@@ -1,9 +1,11 @@
 """Two variants of one scenario from the same start, with one side-by-side video.
 
 The default pits the scenario (normally the Möbius law) against ``controller.law=baseline``:
-``geofence-mujoco compare SCENARIO.yaml``. Each variant gets its own run folder inside the
-comparison folder; ``compare.json`` puts their key figures next to each other and
-``compare.mp4`` shows them left and right, each half rendered with the variant's own HUD.
+``geofence-mujoco compare SCENARIO.yaml``; ``--against cbf`` against the CBF-QP law. Each
+variant gets its own run folder inside the comparison folder; ``compare.json`` puts their key
+figures next to each other and
+``compare.mp4`` shows them left and right, each half rendered with the variant's own HUD;
+``overlay.png`` draws both paths in one plane.
 """
 
 from __future__ import annotations
@@ -20,17 +22,42 @@ from geofence_mujoco.runs.output import (
     place_file,
     plan_output,
 )
+from geofence_mujoco.runs.plots import plot_overlay
 from geofence_mujoco.runs.results import RunSummary
 from geofence_mujoco.runs.runlog import write_json
 from geofence_mujoco.runs.runner import RUN_PRODUCTS, Simulation, simulate, write_run_folder
 
 DEFAULT_AGAINST = ("controller.law=baseline",)
+AGAINST_WORDS = {
+    "baseline": "controller.law=baseline",
+    "cbf": "controller.law=cbf",
+    "mobius": "controller.law=mobius",
+}
+"""``compare --against WORD``: each word's KEY=VALUE (``--against cbf``)."""
 COMPARE_FILE = "compare.json"
+OVERLAY_FILE = "overlay.png"
+"""Both variants' paths in one actual plane (:func:`~geofence_mujoco.runs.plots.overlay_figure`)."""
 DEFAULT_VIDEO = "compare.mp4"
 COMPARED_KEYS = (
     "contained", "body_contained", "min_fence_margin_m", "final_orbit_error_m", "converged",
     "convergence_time_s", "max_E_over_delta_T", "saturated_fraction", "max_wheel_speed_mps",
 )  # fmt: skip
+CBF_COMPARED_KEYS = ("cbf_active_fraction", "cbf_conflict_steps", "cbf_min_h_m2")
+"""Added to a CBF-law variant's figures in ``compare.json``."""
+
+
+def expand_against(items: list[str]) -> list[str]:
+    """``--against`` items as KEY=VALUE overrides: a word of :data:`AGAINST_WORDS` becomes its
+    override, anything else is passed on as given (the loader checks it)."""
+    return [AGAINST_WORDS.get(item.strip().lower(), item) if "=" not in item else item for item in items]
+
+
+def _figures(summary: RunSummary) -> dict[str, Any]:
+    """A variant's figures in ``compare.json``: :data:`COMPARED_KEYS`, and the CBF filter's."""
+    figures = {k: getattr(summary, k) for k in COMPARED_KEYS}
+    if summary.cbf_conflict_steps is not None or summary.cbf_min_h_m2 is not None:
+        figures.update({k: getattr(summary, k) for k in CBF_COMPARED_KEYS})
+    return figures
 
 
 class Comparison(NamedTuple):
@@ -83,14 +110,12 @@ def run_comparison(
         sims = [simulate(s, record_frames=want_video, progress=show) for s in (first, second)]
         report = {
             "scenario": first.name,
-            "variants": {
-                label: {k: getattr(s.summary, k) for k in COMPARED_KEYS}
-                for label, s in zip(labels, sims, strict=True)
-            },
+            "variants": {label: _figures(s.summary) for label, s in zip(labels, sims, strict=True)},
         }
         for label, sim in zip(labels, sims, strict=True):
             (staging / label).mkdir()
             write_run_folder(sim, staging / label)
+        plot_overlay(first, labels, [sim.cols for sim in sims], staging / OVERLAY_FILE)
         if want_video:
             staged = staging / plan.rel_video
             staged.parent.mkdir(parents=True, exist_ok=True)
@@ -110,7 +135,7 @@ def variant_labels(first: Scenario, second: Scenario) -> list[str]:
 
 def compare_products(labels: list[str]) -> list[str]:
     """Every file a comparison folder holds besides its video and marker (posix paths)."""
-    return [COMPARE_FILE, *(f"{label}/{name}" for label in labels for name in RUN_PRODUCTS)]
+    return [COMPARE_FILE, OVERLAY_FILE, *(f"{label}/{name}" for label in labels for name in RUN_PRODUCTS)]
 
 
 def render_side_by_side(sims: list[Simulation], out_path: Path, *, progress: bool = False) -> dict[str, Any]:

@@ -4,6 +4,9 @@
 * ``transformed.png``: transformed plane, the concentric images f(C), f(C') and rho(t).
 * ``errors.png``: |e| (eq. ``error``) and |E| against time, with delta_T.
 * ``commands.png``: omega and both wheel speeds against time, with the wheel limit.
+
+``compare`` adds ``overlay.png`` (:func:`overlay_figure`): both variants' paths from the same
+start in one actual plane.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ PATH_WIDTH = 0.9
 PATH_ALPHA = 0.6
 """Opacity of the path [-]: laps that converged onto the orbit leave it visible."""
 DPI = 110
+OVERLAY_COLORS = ("#1f77b4", "#ff7f0e")
+"""Path colours of the two variants in ``overlay.png`` (first, second)."""
 
 
 def _circle(ax, circle_points: np.ndarray, color: str, label: str, style: str = "-") -> None:
@@ -60,6 +65,37 @@ def trajectory_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.nda
     _path_under_orbit(ax, cols["x"], cols["y"], "robot (true)", orbit, "desired orbit C")
     _plane_labels(ax, ("x [m]", "y [m]"), f"{scenario.name}: actual plane")
     return fig
+
+
+def overlay_figure(scenario: Scenario, labels: list[str], cols_list: list[dict[str, np.ndarray]]):
+    """Both variants' true paths from the same start over the fence and orbit of ``scenario``.
+
+    The paths are thin and translucent, the orbit dotted on top, and each path's closest
+    approach to the fence is marked, so the laws' margins can be read off one picture.
+    """
+    geo = scenario.geometry
+    fence = Circle(geo.fence.center, geo.fence.radius)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    _circle(ax, fence.points(), FENCE_COLOR, "geofence C'")
+    for label, cols, color in zip(labels, cols_list, OVERLAY_COLORS, strict=False):
+        x, y = cols["x"], cols["y"]
+        ax.plot(x, y, color=color, lw=PATH_WIDTH, alpha=PATH_ALPHA, label=label)
+        k = int(np.argmin(fence.margin(x + 1j * y)))
+        margin = float(fence.margin(complex(x[k], y[k])))
+        ax.plot(x[k], y[k], "x", color=color, ms=7, label=f"{label}: closest {margin:+.4f} m", zorder=4)
+    orbit = Circle(geo.orbit.center, geo.orbit.radius).points()
+    ax.plot(orbit.real, orbit.imag, ":", color=ORBIT_COLOR, lw=1.6, label="desired orbit C", zorder=3)
+    x0, y0 = cols_list[0]["x"][0], cols_list[0]["y"][0]
+    ax.plot(x0, y0, "o", color="k", ms=5, label="start", zorder=4)
+    _plane_labels(ax, ("x [m]", "y [m]"), f"{scenario.name}: {' vs '.join(labels)}")
+    return fig
+
+
+def plot_overlay(
+    scenario: Scenario, labels: list[str], cols_list: list[dict[str, np.ndarray]], path: Path
+) -> Path:
+    """Write :func:`overlay_figure` to ``path``."""
+    return _save(overlay_figure(scenario, labels, cols_list), path)
 
 
 def transformed_figure(scenario: Scenario, law: MobiusLaw, cols: dict[str, np.ndarray]):

@@ -123,7 +123,23 @@ class RunSummary(_Result):
     realtime_factor: float = _key("simulated time / wall_time_s")
     robust: dict[str, Any] = _key(
         "the robust layer: each part on or off, kappa in force, max_gain_per_s, delta_robust, "
-        "each margin term, the final slip estimate course_tau_slip_s"
+        "each margin term, the final slip estimate course_tau_slip_s (CBF law: law cbf, its parts, "
+        "the gains in force, h_margin_m2 and its terms)"
+    )
+    cbf_active_fraction: float | None = _key(
+        "CBF law: share of law steps where the barrier constraint moved the command (absent for "
+        "the other laws)",
+        optional=True,
+    )
+    cbf_conflict_steps: int | None = _key(
+        "CBF law: law steps where the constraint and the wheels' bound could not both be met, so "
+        "the safest bound command was sent (absent for the other laws)",
+        optional=True,
+    )
+    cbf_min_h_m2: float | None = _key(
+        "CBF law: smallest barrier h_c = (R_f - rho)^2 - |p_c - c_f|^2 at the TRUE pose over the law "
+        "steps [m^2] (>= 0 keeps the body centre inside; absent for the other laws)",
+        optional=True,
     )
     status: Status = _key("ok, or simulation_error when the loop stopped early")
     warnings: tuple[str, ...] = _key("MuJoCo warnings raised during the run")
@@ -196,10 +212,19 @@ class CheckResult(_Result):
         "what the robot cannot do here, known in advance (a body crossing the fence; on physics: tip, slide)",
         default=(),
     )
+    cbf: dict[str, Any] | None = _key(
+        "CBF law only: feasible_start (h_c(0) >= h_margin, constraint met), h0_m2, heading_window_deg, "
+        "best_heading_deg, turn_rate_bound_radps against omega_wheel_max_radps, guaranteed "
+        "(omega_max >= v / rho), h_margin_m2 and its terms, the gains in force",
+        optional=True,
+    )
 
     @property
     def runnable(self) -> bool:
-        """Whether ``run`` will start: feasible, or pre-alignment is on."""
+        """Whether ``run`` will start: feasible, or pre-alignment is on (the CBF law: its own
+        feasible start; it does not pre-align)."""
+        if self.cbf is not None:
+            return bool(self.cbf["feasible_start"])
         return self.feasible or self.prealign
 
 

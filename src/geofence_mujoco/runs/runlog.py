@@ -17,11 +17,13 @@ import numpy as np
 
 from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.bounds import Thm6Bounds, thm6_bounds
+from geofence_mujoco.core.cbf import CbfLaw
 from geofence_mujoco.core.control import MobiusLaw, direction_sign
 from geofence_mujoco.core.feasibility import initial_error
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.errors import run_exit_code
 from geofence_mujoco.loop.assembly import start_pose
+from geofence_mujoco.loop.cbf_controller import FilterStats
 from geofence_mujoco.loop.closed_loop import LOOP_COLUMN_DOCS, PHASE_LAW, LoopResult
 from geofence_mujoco.progress import progress_bar
 from geofence_mujoco.runs.results import RunSummary
@@ -101,6 +103,7 @@ def summarize(
     warnings: list[str],
     error: str | None = None,
     view: dict[str, Any] | None = None,
+    cbf: dict[str, Any] | None = None,
 ) -> RunSummary:
     """The run's :class:`~geofence_mujoco.runs.results.RunSummary`.
 
@@ -109,6 +112,7 @@ def summarize(
         warnings: MuJoCo warnings of the run.
         error: the simulation error that ended the loop early, or None.
         view: the interactive viewer's session figures (``view`` only).
+        cbf: the CBF law's ``cbf_*`` keys (:func:`cbf_keys`); None for the other laws.
     """
     robot, ctrl = scenario.robot, scenario.controller
     t = cols["t"]
@@ -154,7 +158,21 @@ def summarize(
         "exit_code": run_exit_code(finished=error is None, contained=contained),
         "error": error,
         "view": view,
+        **(cbf or {}),
     })  # fmt: skip
+
+
+def cbf_keys(law: CbfLaw, cols: dict[str, np.ndarray], stats: FilterStats | None) -> dict[str, Any]:
+    """The summary's ``cbf_*`` keys of a CBF-law run: the filter's active share and conflict
+    steps from its record (None where the controller kept none, as in the viewer), and the
+    smallest barrier h_c at the true pose over the law steps."""
+    law_rows = cols["phase"] == PHASE_LAW
+    h, _ = law.barrier(cols["x"][law_rows], cols["y"][law_rows], cols["heading_rad"][law_rows])
+    return {
+        "cbf_active_fraction": stats.active_fraction if stats is not None else None,
+        "cbf_conflict_steps": stats.conflict_steps if stats is not None else None,
+        "cbf_min_h_m2": float(np.min(h)) if h.size else None,
+    }
 
 
 def scenario_keys(scenario: Scenario, law: MobiusLaw) -> dict[str, Any]:

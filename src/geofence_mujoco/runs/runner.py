@@ -16,12 +16,16 @@ from geofence_mujoco.errors import SimulationError
 from geofence_mujoco.loop.assembly import (
     RobustSetup,
     build_loop,
+    cbf_setup,
     check_start,
+    make_cbf_law,
     make_law,
     robust_setup,
     start_pose,
 )
+from geofence_mujoco.loop.cbf_controller import CbfController
 from geofence_mujoco.loop.closed_loop import LoopResult, Plant
+from geofence_mujoco.loop.controller import Controller
 from geofence_mujoco.loop.kinematic import UnicyclePlant
 from geofence_mujoco.progress import wants_progress
 from geofence_mujoco.runs.output import (
@@ -35,6 +39,7 @@ from geofence_mujoco.runs.resources import check_workers
 from geofence_mujoco.runs.results import RunResult, RunSummary
 from geofence_mujoco.runs.runlog import (
     CSV_COLUMNS,
+    cbf_keys,
     derive_columns,
     make_progress,
     summarize,
@@ -116,15 +121,18 @@ def simulate(scenario: Scenario, *, record_frames: bool = False, progress: bool 
         recorder = QposRecorder(plant, rows)
     on_step = _chain(make_progress(scenario.n_control_steps, scenario.name, progress), recorder)
     message = None
+    closed = build_loop(scenario, plant, law=law, setup=setup, prealign=prealign, on_step=on_step)
     try:
-        loop = build_loop(scenario, plant, law=law, setup=setup, prealign=prealign, on_step=on_step).run()
+        loop = closed.run()
     except SimulationError as err:
         if err.partial is None or len(err.partial.columns["t"]) == 0:
             raise
         loop, message = err.partial, str(err)
     qpos = recorder.frames() if recorder is not None else None
     warnings = list(getattr(plant, "warnings", []))
-    return finish_simulation(scenario, law, setup, loop, warnings, message, qpos_frames=qpos)
+    return finish_simulation(
+        scenario, law, setup, loop, warnings, message, qpos_frames=qpos, controller=closed.controller
+    )
 
 
 def finish_simulation(
@@ -137,16 +145,28 @@ def finish_simulation(
     *,
     qpos_frames: np.ndarray | None = None,
     view: dict[str, Any] | None = None,
+    controller: Controller | None = None,
 ) -> Simulation:
     """Derived columns, summary and exit code of a finished (or failed) loop.
 
     Args:
         error: the simulation error that ended the loop early, or None.
         view: the viewer's session figures (``summary.view``).
+        controller: the loop's controller; for the CBF law its filter record gives the
+            ``cbf_*`` keys (without it they are null, except the true-pose ``cbf_min_h_m2``).
     """
     cols = derive_columns(scenario, law, loop)
-    robust = {**setup.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
-    summary = summarize(scenario, law, loop, cols, robust=robust, warnings=warnings, error=error, view=view)
+    cbf = None
+    if scenario.controller.law == "cbf":
+        cbf_parts = cbf_setup(scenario)
+        robust = {**cbf_parts.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
+        stats = controller.stats() if isinstance(controller, CbfController) else None
+        cbf = cbf_keys(make_cbf_law(scenario, cbf_parts), cols, stats)
+    else:
+        robust = {**setup.to_dict(), "course_tau_slip_s": loop.course_tau_slip_s}
+    summary = summarize(
+        scenario, law, loop, cols, robust=robust, warnings=warnings, error=error, view=view, cbf=cbf
+    )
     return Simulation(scenario, law, cols, summary, qpos_frames)
 
 
