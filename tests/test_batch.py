@@ -226,24 +226,38 @@ def test_physics_and_baseline_are_refused_naming_the_field():
     )
     baseline = parse_scenario(scenario_dict(controller={"law": "baseline"}))
     kinematic = parse_scenario(scenario_dict())
-    assert "backend = 'physics'" in str(batch.refusal(physics))
+    physics_baseline = parse_scenario(
+        scenario_dict(
+            backend="physics",
+            controller={"law": "baseline"},
+            robot={"wheel_speed_limit": 0.814, "speed": 0.5},
+        )
+    )
+    assert "backend = 'physics'" in str(batch.refusal(physics))  # the map's engine: kinematic only
+    assert batch.refusal(physics, physics=True) is None  # the sweep's: physics too
     assert "controller.law = 'baseline'" in str(batch.refusal(baseline))
+    assert "controller.law = 'baseline'" in str(batch.refusal(physics_baseline, physics=True))
     assert batch.refusal(kinematic) is None
     assert resolve_executor("auto", [kinematic, kinematic]) == "batch"
-    assert resolve_executor("auto", [kinematic, physics]) == "local"
+    assert resolve_executor("auto", [kinematic, physics]) == "batch"
+    assert resolve_executor("auto", [physics, physics_baseline]) == "local"
     assert resolve_executor("local", [kinematic]) == "local"
 
 
-def test_physics_sweep_with_batch_exits_2_with_one_line(tmp_path, capsys):
+def test_physics_baseline_sweep_with_batch_exits_2_with_one_line(tmp_path, capsys):
     path = write_sweep(
         tmp_path,
         {"base": "base.yaml", "samples": 2},
-        scenario_dict(backend="physics", robot={"wheel_speed_limit": 0.814, "speed": 0.5}),
+        scenario_dict(
+            backend="physics",
+            controller={"law": "baseline"},
+            robot={"wheel_speed_limit": 0.814, "speed": 0.5},
+        ),
     )
     out = tmp_path / "out"
     assert command.main([str(path), "--executor", "batch", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--executor" in err and "backend = 'physics'" in err
+    assert len(err.splitlines()) == 1 and "--executor" in err and "controller.law = 'baseline'" in err
     assert not out.exists()
 
 

@@ -29,7 +29,7 @@ from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.wheels import WheelCommand
 from geofence_mujoco.errors import SimulationError
 from geofence_mujoco.loop.assembly import start_pose
-from geofence_mujoco.physics.arena import ArenaSpec, arena_names, compile_physics
+from geofence_mujoco.physics.arena import ArenaNames, ArenaSpec, arena_names, compile_physics
 
 MODEL_CACHE_SIZE = 8
 """Compiled arenas kept per process (one per distinct geometry) [-]."""
@@ -81,6 +81,48 @@ def arena_spec(scenario: Scenario) -> ArenaSpec:
     )
 
 
+def model_spec(scenario: Scenario) -> ArenaSpec:
+    """The arena a scenario's model is compiled from: :func:`arena_spec` with the start at the
+    origin (runs place the robot themselves), so runs that differ in start share one model."""
+    return dataclasses.replace(arena_spec(scenario), start_x_m=0.0, start_y_m=0.0, start_heading_rad=0.0)
+
+
+def substeps(scenario: Scenario) -> int:
+    """Physics steps per control period [-]."""
+    return round(scenario.control_period_s / scenario.physics.timestep)
+
+
+@dataclasses.dataclass(frozen=True)
+class ArenaIndices:
+    """Where a plant reads and writes the robot in the compiled arena's arrays."""
+
+    chassis_body: int
+    left_wheel_body: int
+    right_wheel_body: int
+    left_actuator: int
+    right_actuator: int
+    pose_site: int
+    left_wheel_dof: int
+    right_wheel_dof: int
+    root_dof: int
+    """First velocity of the free root joint (x, y, z, then the angular rates)."""
+
+
+def arena_indices(model: mujoco.MjModel, names: ArenaNames) -> ArenaIndices:
+    """The :class:`ArenaIndices` of a compiled arena with element names ``names``."""
+    return ArenaIndices(
+        chassis_body=model.body(names.robot_body).id,
+        left_wheel_body=int(model.geom(names.left_wheel_geom).bodyid[0]),
+        right_wheel_body=int(model.geom(names.right_wheel_geom).bodyid[0]),
+        left_actuator=model.actuator(names.left_actuator).id,
+        right_actuator=model.actuator(names.right_actuator).id,
+        pose_site=model.site(names.pose_site).id,
+        left_wheel_dof=int(model.joint(names.left_wheel_joint).dofadr[0]),
+        right_wheel_dof=int(model.joint(names.right_wheel_joint).dofadr[0]),
+        root_dof=int(model.joint(names.root_joint).dofadr[0]),
+    )
+
+
 @functools.lru_cache(maxsize=MODEL_CACHE_SIZE)
 def _compiled_arena(spec: ArenaSpec) -> mujoco.MjModel:
     """The compiled arena of ``spec`` (whose start pose is the origin), shared by runs."""
@@ -108,34 +150,29 @@ class PhysicsPlant:
         model: the compiled ``MjModel`` (shared; do not modify).
         data: this run's ``MjData``.
         names: the arena's element names for the scenario's robot preset.
+        indices: where the robot's elements are in the model's arrays.
         warnings: MuJoCo warnings seen, as ``"NAME (count)"`` strings.
     """
 
     def __init__(self, scenario: Scenario) -> None:
         spec = arena_spec(scenario)
-        self.model = _compiled_arena(
-            dataclasses.replace(spec, start_x_m=0.0, start_y_m=0.0, start_heading_rad=0.0)
-        )
+        self.model = _compiled_arena(model_spec(scenario))
         self.data = mujoco.MjData(self.model)
         self.names = n = arena_names(spec.preset)
         _place(self.model, self.data, n.root_joint, spec.start_x_m, spec.start_y_m, spec.start_heading_rad)
         mujoco.mj_forward(self.model, self.data)
         self.warnings: list[str] = []
         self._radius_m = scenario.robot.dimensions.wheel_radius_m
-        self._substeps = round(scenario.control_period_s / scenario.physics.timestep)
+        self._substeps = substeps(scenario)
         self._period_s = self._substeps * scenario.physics.timestep
         self._steps = 0
-        self._chassis = self.model.body(n.robot_body).id
-        self._wheels = {
-            "left": int(self.model.geom(n.left_wheel_geom).bodyid[0]),
-            "right": int(self.model.geom(n.right_wheel_geom).bodyid[0]),
-        }
+        self.indices = ix = arena_indices(self.model, n)
+        self._chassis = ix.chassis_body
+        self._wheels = {"left": ix.left_wheel_body, "right": ix.right_wheel_body}
         self._lift_limit_m = WHEEL_LIFT_SHARE * self._radius_m
-        self._act_left = self.model.actuator(n.left_actuator).id
-        self._act_right = self.model.actuator(n.right_actuator).id
-        self._site = self.model.site(n.pose_site).id
-        self._dof_left = int(self.model.joint(n.left_wheel_joint).dofadr[0])
-        self._dof_right = int(self.model.joint(n.right_wheel_joint).dofadr[0])
+        self._act_left, self._act_right = ix.left_actuator, ix.right_actuator
+        self._site = ix.pose_site
+        self._dof_left, self._dof_right = ix.left_wheel_dof, ix.right_wheel_dof
         self._separation_m = scenario.robot.dimensions.wheel_separation_m
         self._turn_at_first_command = scenario.physics.start_at_speed
         if scenario.physics.start_at_speed:

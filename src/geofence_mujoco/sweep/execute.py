@@ -67,11 +67,12 @@ def run_task(task: RunTask) -> dict[str, Any]:
 
 
 def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
-    """Run kinematic tasks at once (:mod:`geofence_mujoco.sweep.batch`), those of one loop shape
-    together.
+    """Run Möbius-law tasks at once (:mod:`geofence_mujoco.sweep.batch`; kinematic, or physics on
+    ``mujoco.batch``), those of one chunk shape together.
 
     Returns the rows :func:`run_task` would return, in task order. A task the batch engine
-    cannot finish (its pose turned non-finite, its pre-alignment timed out) is run by
+    cannot finish (its pose turned non-finite, its pre-alignment timed out, its physics
+    warned, tipped or lifted a wheel) is run by
     :func:`run_task`, which reports its partial log.
     """
     from geofence_mujoco.sweep import batch
@@ -80,7 +81,7 @@ def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
     prepared, slots, cache = [], [], {}
     for i, task in enumerate(tasks):
         try:
-            batch.check_batchable(task.scenario)
+            batch.check_batchable(task.scenario, physics=True)
             prepared.append(batch.prepare(task.scenario, cache))
             slots.append(i)
         except InfeasibleStartError as err:

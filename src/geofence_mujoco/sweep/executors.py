@@ -2,11 +2,12 @@
 
 The ``local`` and ``dask`` executors map :func:`geofence_mujoco.sweep.execute.run_task` over
 the tasks; the ``batch`` executor maps
-:func:`~geofence_mujoco.sweep.execute.run_chunk_tasks` over chunks of kinematic tasks (the
-vectorised engine of :mod:`geofence_mujoco.sweep.batch`), in this process, a ``spawn`` pool or as
-Dask tasks. Each yields the result rows as they finish (in any order); the rows do not
-depend on the executor because each task carries its whole scenario. ``auto`` (the default)
-is ``batch`` when every run of the sweep can be batched and ``local`` otherwise. Dask is
+:func:`~geofence_mujoco.sweep.execute.run_chunk_tasks` over chunks of Möbius-law tasks (the
+vectorised engine of :mod:`geofence_mujoco.sweep.batch`, on the kinematic or the physics
+backend), in this process, a ``spawn`` pool or as Dask tasks. Each yields the result rows as
+they finish (in any order); the rows do not depend on the executor because each task carries
+its whole scenario. ``auto`` (the default) is ``batch`` when every run of the sweep can be
+batched (the Möbius law, on either backend) and ``local`` otherwise. Dask is
 imported only when asked for; its workers must be able to import ``geofence_mujoco``
 (install the package on them, one thread per worker: the runs hold the GIL).
 """
@@ -181,7 +182,8 @@ class DaskExecutor:
 
 
 class BatchExecutor:
-    """Runs kinematic tasks in chunks through the batch engine (:mod:`geofence_mujoco.sweep.batch`).
+    """Runs Möbius-law tasks (kinematic or physics) in chunks through the batch engine
+    (:mod:`geofence_mujoco.sweep.batch`).
 
     Args:
         workers: processes, >= 1; 1 runs every chunk in this process, more run chunks in a
@@ -203,12 +205,13 @@ class BatchExecutor:
 
 
 def chunk_tasks(tasks: Sequence[RunTask], workers: int = 1) -> list[list[RunTask]]:
-    """Tasks cut into chunks that share a loop shape, of at most ``batch.CHUNK_RUNS`` runs and
-    small enough that ``workers`` processes all get one."""
+    """Tasks cut into chunks that share a chunk shape (loop, physics model), of at most
+    ``batch.CHUNK_RUNS`` runs (``batch.PHYSICS_CHUNK_RUNS`` on physics) and small enough that
+    ``workers`` processes all get one."""
     from geofence_mujoco.sweep import batch
 
     size = max(1, min(batch.CHUNK_RUNS, -(-len(tasks) // max(1, workers))))
-    return batch.group_by_shape(tasks, lambda task: batch.loop_shape(task.scenario), size)
+    return batch.group_by_shape(tasks, lambda task: batch.chunk_shape(task.scenario), size)
 
 
 def resolve_executor(kind: str, scenarios: Sequence[Scenario]) -> str:
@@ -223,7 +226,7 @@ def resolve_executor(kind: str, scenarios: Sequence[Scenario]) -> str:
     from geofence_mujoco.sweep import batch
 
     for scenario in scenarios:
-        err = batch.refusal(scenario)
+        err = batch.refusal(scenario, physics=True)
         if err is not None:
             if kind == "batch":
                 raise err

@@ -1,14 +1,16 @@
-"""The batch kernel: one step of the closed loop on the ideal unicycle, for every run of a chunk.
+"""The batch kernel: one step of the closed loop, for every run of a chunk, on a chunk plant.
 
-Each step is the scalar loop's (:class:`~geofence_mujoco.loop.closed_loop.ClosedLoop` on
-:class:`~geofence_mujoco.loop.kinematic.UnicyclePlant`), in its order: measure (latency,
-per-run seeded noise), pre-align, the robust layer's inputs (speed feedback and ramp, latency
-and hold compensation), the Möbius law (barrier floor, gain cap, tightened barrier), wheel
-mapping and saturation, then the exact arc under the zero-order hold. Instead of a log, each
-run keeps the running minima, maxima and counts its ``summary.json`` is made of
-(:class:`Records`), so a chunk's memory is a few hundred bytes per run.
+Each step is the scalar loop's (:class:`~geofence_mujoco.loop.closed_loop.ClosedLoop`), in its
+order: measure (latency, per-run seeded noise), pre-align, the robust layer's inputs (speed
+feedback and ramp, course estimate, latency and hold compensation), the Möbius law (barrier
+floor, gain cap, tightened barrier), wheel mapping and saturation (:func:`control_step`, the
+controller's part), then the plant's step under the zero-order hold (:class:`ChunkPlant`): the
+exact arc of the ideal unicycle (:class:`UnicycleArcs`, the default) or MuJoCo
+(``sweep.batch.physics``). Instead of a log, each run keeps the running minima, maxima and
+counts its ``summary.json`` is made of (:class:`Records`), so a chunk's memory is a few
+hundred bytes per run.
 
-The plant's heading is wrapped after each arc (the scalar plant's is not; the scalar loop
+The unicycle's heading is wrapped after each arc (the scalar plant's is not; the scalar loop
 wraps what it measures): everything downstream is 2 pi periodic in it or wraps differences,
 so the two differ only in rounding.
 """
@@ -19,7 +21,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -30,6 +32,7 @@ from geofence_mujoco.loop.prealign import GAIN_PER_S as PREALIGN_GAIN_PER_S
 from geofence_mujoco.loop.prealign import TIMEOUT_S as PREALIGN_TIMEOUT_S
 from geofence_mujoco.loop.prealign import TOLERANCE_RAD as PREALIGN_TOL_RAD
 from geofence_mujoco.runs.runlog import FINAL_WINDOW_SHARE, SATURATION_TOL_MPS
+from geofence_mujoco.sweep.batch.course import CourseArrays
 from geofence_mujoco.sweep.batch.maths import (
     TurnRate,
     arc,
@@ -74,6 +77,8 @@ class ChunkResult:
     """True where the scalar loop must redo the run (non-finite pose, pre-alignment timeout)."""
     thm6: list | None
     """Per run: Theorem thm6's bounds at the first law step, or why there are none."""
+    course_tau_slip_s: np.ndarray
+    """The course estimate's final slip time (NaN without course compensation) [s]."""
     wall_time_s: float
 
 
@@ -91,7 +96,8 @@ class Constants(NamedTuple):
     unlimited: bool
     """No run has a wheel limit."""
     reuse_law_error: bool
-    """The law saw the measured pose itself (no latency prediction): its |E| is the measured one."""
+    """The law saw the measured pose itself (no latency prediction, no course offset): its |E|
+    is the measured one."""
     same_pose: bool
     """The law sees the true pose (no latency, prediction or noise)."""
 
@@ -121,6 +127,8 @@ class LoopState:
     history: np.ndarray | None
     """(2, latency, n) ring of the sent (speed, turn rate), for the latency prediction."""
     prealign_pending: bool
+    course: CourseArrays | None
+    """The course estimate (course compensation only)."""
 
 
 @dataclass
@@ -165,12 +173,44 @@ class Command(NamedTuple):
     turn_radps: np.ndarray
 
 
+class ChunkPlant(Protocol):
+    """What the kernel needs from the plant of a chunk's runs (all runs at once)."""
+
+    def start(self, state: LoopState) -> None:
+        """Put the true start poses (and their sine and cosine) into ``state``."""
+
+    def encoder_speed_mps(self, state: LoopState) -> np.ndarray:
+        """Per run: the mean of the wheel speeds the encoders report before this step's
+        command (``Plant.wheel_speeds``) [m/s]."""
+
+    def advance(self, state: LoopState, cmd: Command, dt_s: float) -> None:
+        """Hold ``cmd`` for one period: the new true poses into ``state``, and the runs the
+        plant could not simulate into ``state.failed``."""
+
+
+class UnicycleArcs:
+    """The ideal unicycle of every run (``kinematic.UnicyclePlant``): the exact arc under the hold."""
+
+    def start(self, state: LoopState) -> None:
+        """The start poses are the scenarios' (already in ``state``)."""
+
+    def encoder_speed_mps(self, state: LoopState) -> np.ndarray:
+        """The held command: an ideal drive realises it exactly [m/s]."""
+        return 0.5 * (state.cmd_left_mps + state.cmd_right_mps)
+
+    def advance(self, state: LoopState, cmd: Command, dt_s: float) -> None:
+        """Move along the arc of the held (v, omega)."""
+        pose = arc(*_pose_and_trig(state), cmd.speed_mps, cmd.turn_radps, dt_s)
+        state.x_m, state.y_m, state.heading_rad, state.sin_heading, state.cos_heading = pose
+
+
 def run_chunk(
     shape: LoopShape,
     params: KernelParams,
     seeds: np.ndarray,
     prealign: np.ndarray,
     thm6_laws: Sequence[MobiusLaw] | None = None,
+    plant: ChunkPlant | None = None,
 ) -> ChunkResult:
     """Simulate the runs of one chunk.
 
@@ -181,37 +221,56 @@ def run_chunk(
         prealign: per-run: turn in place to the feasible heading first.
         thm6_laws: per-run laws for Theorem thm6's position disc (its centre is needed
             during the run); None skips it.
+        plant: the runs' plant; None: the ideal unicycle (:class:`UnicycleArcs`).
     """
     wall_start = time.perf_counter()
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        result = _loop(shape, params, seeds, prealign, thm6_laws)
+        result = _loop(shape, params, seeds, prealign, thm6_laws, plant or UnicycleArcs())
     result.wall_time_s = time.perf_counter() - wall_start
     return result
 
 
-def _loop(shape: LoopShape, p: KernelParams, seeds, prealign, thm6_laws) -> ChunkResult:
+def _loop(shape: LoopShape, p: KernelParams, seeds, prealign, thm6_laws, plant: ChunkPlant) -> ChunkResult:
     noise = NoiseStream(seeds, p.noise.position_std_m, p.noise.heading_std_rad, shape.n_steps)
     consts = _constants(shape, p, noise.active)
     state = _initial_state(shape, p, prealign)
+    plant.start(state)
     rec = _initial_records(p.n_runs, thm6_laws is not None)
     for k in range(shape.n_steps):
-        measured = _measure(state, noise, k, shape.latency_steps)
-        pre = _prealign(p, state, measured, shape.dt_s)
-        if pre is not None or k == 0:
-            _note_law_start(state, rec, k, thm6_laws)
-        law = _law(shape, p, consts, state, k, measured)
-        cmd = _command(shape, p, consts, state, law, pre)
-        _send(shape, state, cmd, k)
-        _record(p, consts, state, rec, k, measured, law, cmd, prealigning=pre is not None)
-        pose = arc(*_pose_and_trig(state), cmd.speed_mps, cmd.turn_radps, shape.dt_s)
-        state.x_m, state.y_m, state.heading_rad, state.sin_heading, state.cos_heading = pose
+        cmd = control_step(shape, p, consts, state, rec, k, noise, thm6_laws, plant)
+        plant.advance(state, cmd, shape.dt_s)
     return _result(p, state, rec)
+
+
+def control_step(
+    shape: LoopShape,
+    p: KernelParams,
+    consts: Constants,
+    state: LoopState,
+    rec: Records,
+    k: int,
+    noise: NoiseStream,
+    thm6_laws: Sequence[MobiusLaw] | None,
+    plant: ChunkPlant,
+) -> Command:
+    """The controller's part of step ``k`` for every run: measure, pre-align, the robust
+    layer's inputs, the law, saturation; the command is held (``state``) and the step's row
+    folded into ``rec``. The plant then advances under the command."""
+    measured = _measure(state, noise, k, shape.latency_steps)
+    pre = _prealign(p, state, measured, shape.dt_s)
+    if pre is not None or k == 0:
+        _note_law_start(state, rec, k, thm6_laws)
+    law = _law(shape, p, consts, state, k, measured, plant)
+    cmd = _command(shape, p, consts, state, law, pre)
+    _send(shape, state, cmd, k)
+    _record(p, consts, state, rec, k, measured, law, cmd, prealigning=pre is not None)
+    return cmd
 
 
 def _constants(shape: LoopShape, p: KernelParams, noisy: bool) -> Constants:
     n = shape.n_steps
     orbit_r, tol = p.circles.orbit_radius_m, p.circles.convergence_tol_m
-    reuse_law_error = not shape.latency_compensation
+    reuse_law_error = not (shape.latency_compensation or shape.course_compensation)
     return Constants(
         final_start_step=min(n - 1, math.floor(n * (1.0 - FINAL_WINDOW_SHARE))),
         outside_hi2=(orbit_r + tol) ** 2,
@@ -246,6 +305,7 @@ def _initial_state(shape: LoopShape, p: KernelParams, prealign: np.ndarray) -> L
         delay=np.empty((lat + 1, 3, n_runs)) if lat else None,
         history=history,
         prealign_pending=bool(prealign.any()),
+        course=CourseArrays(shape.dt_s, lat, p.drive.prior_tau_slip_s) if shape.course_compensation else None,
     )
 
 
@@ -347,14 +407,27 @@ class LawStep(NamedTuple):
     speed_cmd_mps: np.ndarray
 
 
-def _law(shape: LoopShape, p: KernelParams, consts: Constants, state: LoopState, k: int, measured) -> LawStep:
-    """The Möbius law on the (predicted) measured pose, at the robust layer's speed."""
+def _law(
+    shape: LoopShape,
+    p: KernelParams,
+    consts: Constants,
+    state: LoopState,
+    k: int,
+    measured: Poses,
+    plant: ChunkPlant,
+) -> LawStep:
+    """The Möbius law on the (predicted, course-corrected) measured pose, at the robust layer's speed."""
     pose, speed_std, speed_cmd = measured, p.law.speed_std_per_s, p.law.speed_mps
     if shape.robust:
-        held = 0.5 * (state.cmd_left_mps + state.cmd_right_mps)
-        state.measured_speed_mps = np.where(state.law_on, held, state.measured_speed_mps)
+        encoder = plant.encoder_speed_mps(state)
+        state.measured_speed_mps = np.where(state.law_on, encoder, state.measured_speed_mps)
+        if state.course is not None:
+            state.course.update(state.law_on, *measured)
         if shape.latency_compensation:
             pose = _predict(state, k, shape.latency_steps, shape.dt_s, measured)
+        if state.course is not None:
+            x_m, y_m, heading_rad = pose
+            pose = x_m, y_m, heading_rad + state.course.tau_slip_s * state.sent_turn_radps
         if shape.speed_feedback:
             speed_std = state.measured_speed_mps / p.circles.orbit_radius_m
         speed_cmd = np.minimum(p.law.speed_mps, state.measured_speed_mps + p.drive.ramp_mps2 * shape.dt_s)
@@ -409,6 +482,8 @@ def _send(shape: LoopShape, state: LoopState, cmd: Command, k: int) -> None:
     if state.history is not None:
         slot = k % shape.latency_steps
         state.history[0, slot], state.history[1, slot] = state.sent_speed_mps, state.sent_turn_radps
+    if state.course is not None:
+        state.course.applied(state.law_on, cmd.turn_radps)
 
 
 def _record(p, consts, state, rec, k, measured, law: LawStep, cmd: Command, *, prealigning: bool) -> None:
@@ -477,9 +552,10 @@ def _result(p: KernelParams, state: LoopState, rec: Records) -> ChunkResult:
     failed |= ~(np.isfinite(state.x_m) & np.isfinite(state.y_m) & np.isfinite(state.heading_rad))
     failed |= ~np.isfinite(min_margin)
     failed |= ~np.isfinite(max_e) | ~np.isfinite(rec.max_omega)
+    tau = state.course.tau_slip_s if state.course is not None else np.full(p.n_runs, np.nan)
     return ChunkResult(
         min_margin, rec.last_outside1 - 1, rec.max_final_error_m, max_e, max_e_meas, rec.clamped_steps,
         rec.limit_steps, rec.max_wheel_mps, rec.max_omega, rec.max_omega_law, rec.max_turn_radps,
         state.prealign_steps, state.law_start_step, rec.start_pose_law, np.sqrt(rec.max_dist2), failed,
-        rec.thm6, 0.0,
+        rec.thm6, tau, 0.0,
     )  # fmt: skip

@@ -43,6 +43,8 @@ class LoopShape:
     robust: bool
     latency_compensation: bool
     speed_feedback: bool
+    course_compensation: bool = False
+    """The law is fed the estimated course (a plant that slips: physics only)."""
 
 
 def loop_shape(scenario: Scenario) -> LoopShape:
@@ -56,6 +58,7 @@ def loop_shape(scenario: Scenario) -> LoopShape:
         scenario.controller.robust.enabled,
         parts["latency_compensation"],
         parts["speed_feedback"],
+        parts["course_compensation"],
     )
 
 
@@ -121,6 +124,8 @@ class DriveTerms:
     """Speed ramp of the robust layer (inf without it) [m/s^2]."""
     prealign_turn_radps: np.ndarray
     """Largest turn rate of the pre-alignment [rad/s]."""
+    prior_tau_slip_s: np.ndarray
+    """The plant's identified slip time, where the course estimate starts (0: none) [s]."""
 
 
 @dataclass(frozen=True)
@@ -281,13 +286,15 @@ def law_terms(law: MobiusLaw) -> LawTerms:
 def _drive_terms(scenario: Scenario, setup: RobustSetup) -> dict[str, float]:
     dims = scenario.robot.dimensions
     sep, limit = dims.wheel_separation_m, dims.wheel_speed_limit_mps
-    ramp = ramp_accel_mps2(scenario_plant_facts(scenario), setup.parts)
+    facts = scenario_plant_facts(scenario)
+    ramp = ramp_accel_mps2(facts, setup.parts)
     return {
         "separation_m": sep,
         "half_separation_m": 0.5 * sep,
         "wheel_limit_mps": limit,
         "ramp_mps2": ramp if setup.enabled else math.inf,
         "prealign_turn_radps": turn_limit_radps(limit, sep),
+        "prior_tau_slip_s": facts.slip_time_s,
     }
 
 

@@ -64,7 +64,7 @@ def run_summary(
         "realtime_factor": float(duration / max(wall_s, 1e-12)),
         "status": "ok",
         "warnings": (),
-        "robust": {**robust, "course_tau_slip_s": None},  # no slip on the ideal unicycle
+        "robust": {**robust, "course_tau_slip_s": _course_tau(shape, res, i)},
         "exit_code": run_exit_code(finished=True, contained=min_margin > 0.0),
     }).to_dict()  # fmt: skip
 
@@ -77,6 +77,12 @@ def convergence_time_s(last_outside_step: int, n_steps: int, dt_s: float) -> flo
     if last_outside_step == n_steps - 1:
         return None
     return float((last_outside_step + 1) * dt_s)
+
+
+def _course_tau(shape: LoopShape, res: ChunkResult, i: int) -> float | None:
+    """The course estimate's final slip time [s]; None without course compensation (the ideal
+    unicycle has no slip)."""
+    return float(res.course_tau_slip_s[i]) if shape.course_compensation else None
 
 
 def _thm6(bounds: Thm6Bounds | str, res: ChunkResult, i: int) -> dict[str, Any]:

@@ -1,0 +1,137 @@
+"""Many runs of one compiled arena stepped at once on ``mujoco.batch``: the physics backend in arrays.
+
+:class:`BatchPhysicsPlant` is :class:`~geofence_mujoco.physics.backend.PhysicsPlant` for N runs
+that share a model (robot, wall, timestep; :func:`~.backend.model_spec`) and differ in start
+pose and start speed. Each run starts from the state its own ``PhysicsPlant`` is built in (the
+robot placed, rolling with ``physics.start_at_speed``), copied into its row of the batch, so
+its start is the scalar plant's bit for bit. Every control period the batch steps the
+physics ``substeps`` times on C threads and computes the kinematics at the new state (what
+``PhysicsPlant.advance`` gets from ``mj_kinematics``); ``mujoco.batch`` gives the results of a
+loop over one ``MjData`` per run bit for bit, so each run follows the scalar plant's path
+exactly for the same commands.
+
+Health is judged per run, as ``PhysicsPlant`` judges it after each control step (a MuJoCo
+warning, the chassis tipped past :data:`~.backend.MAX_TILT_DEG`, a wheel lifted past
+:data:`~.backend.WHEEL_LIFT_SHARE` of its radius, or an error MuJoCo raised for that run): a run
+that fails is no longer stepped, and the others go on. Its caller redoes it with the scalar
+plant, which gives the message and the partial log.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from geofence_mujoco.config.schema import Scenario
+from geofence_mujoco.physics.backend import MAX_TILT_DEG, WHEEL_LIFT_SHARE, PhysicsPlant, model_spec, substeps
+
+BATCH_THREADS = 1
+"""C threads of a batch [-]: the sweep runs one batch per worker process, one per core."""
+
+KINEMATICS_STAGE = mujoco.mjtStage.mjSTAGE_POS
+"""The forward stages computed after each control period: positions (site poses, body frames)."""
+
+
+class BatchPhysicsPlant:
+    """N runs of one arena on a ``mujoco.batch.Batch`` (see the module docstring).
+
+    Args:
+        scenarios: the runs, all with one :func:`~.backend.model_spec`, timestep, control
+            period and ``physics.start_at_speed``.
+        nthread: the batch's C threads (0: all CPUs).
+
+    Raises:
+        ValueError: the scenarios do not share a model, a period or the start at speed.
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario], nthread: int = BATCH_THREADS) -> None:
+        first = scenarios[0]
+        key = _shared(first)
+        if any(_shared(s) != key for s in scenarios[1:]):
+            raise ValueError("a physics batch needs runs of one model, period and start at speed")
+        plants = [PhysicsPlant(s) for s in scenarios]
+        self.model = plants[0].model
+        self.n_runs = len(plants)
+        self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread)
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        row = np.empty(mujoco.mj_stateSize(self.model, spec))
+        for i, plant in enumerate(plants):
+            mujoco.mj_getState(self.model, plant.data, row, spec)
+            self.batch.state[i] = row
+        self._start = np.array([plant.pose() for plant in plants]).T.copy()
+        self._ix = plants[0].indices
+        dims = first.robot.dimensions
+        self._radius_m = dims.wheel_radius_m
+        self._separation_m = dims.wheel_separation_m
+        self._lift_limit_m = WHEEL_LIFT_SHARE * self._radius_m
+        self._substeps = substeps(first)
+        self._turn_at_first_command = first.physics.start_at_speed
+        b = self.batch
+        self._qvel, self._ctrl = b.bind("qvel"), b.bind("ctrl")
+        self._site_xpos, self._site_xmat = b.bind("site_xpos"), b.bind("site_xmat")
+        self._xpos, self._xmat = b.bind("xpos"), b.bind("xmat")
+        self.failed = np.zeros(self.n_runs, dtype=bool)
+        """Runs the plant stopped: warned, tipped, lifted a wheel or raised in MuJoCo."""
+        self.warned = np.zeros(self.n_runs, dtype=bool)
+        """Runs MuJoCo warned about (a diverged or non-finite state, which it reset)."""
+
+    def start_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per run: (x, y, heading) of the pose site at the start [m, m, rad]."""
+        x, y, h = self._start
+        return x.copy(), y.copy(), h.copy()
+
+    def pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per run: (x, y, heading) of the pose site after the last step (``PhysicsPlant.pose``)."""
+        site = self._ix.pose_site
+        pos, rot = self._site_xpos[:, site], self._site_xmat[:, site]
+        return pos[:, 0].copy(), pos[:, 1].copy(), np.arctan2(rot[:, 3], rot[:, 0])
+
+    def wheel_speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per run: wheel surface speeds omega_wheel * radius [m/s] (``PhysicsPlant.wheel_speeds``)."""
+        ix, qvel = self._ix, self._qvel
+        return qvel[:, ix.left_wheel_dof] * self._radius_m, qvel[:, ix.right_wheel_dof] * self._radius_m
+
+    def apply(self, v_left_mps: np.ndarray, v_right_mps: np.ndarray) -> None:
+        """Set the velocity actuators' targets [rad/s] (``PhysicsPlant.apply``, the turn at
+        the first command included)."""
+        ix, ctrl = self._ix, self._ctrl
+        ctrl[:, ix.left_actuator] = v_left_mps / self._radius_m
+        ctrl[:, ix.right_actuator] = v_right_mps / self._radius_m
+        if self._turn_at_first_command:
+            self._turn_at_first_command = False
+            qvel = self._qvel
+            qvel[:, ix.root_dof + 5] = (v_right_mps - v_left_mps) / self._separation_m
+            qvel[:, ix.left_wheel_dof] = ctrl[:, ix.left_actuator]
+            qvel[:, ix.right_wheel_dof] = ctrl[:, ix.right_actuator]
+
+    def advance(self) -> np.ndarray:
+        """Step the runs still healthy by one control period; return the runs that failed in it."""
+        before = self.failed.copy()
+        alive = ~self.failed
+        if alive.any():
+            try:
+                self.batch.step(alive, nstep=self._substeps, stage=KINEMATICS_STAGE)
+            except mujoco.batch.SimulationError as err:
+                self.failed[err.ids] = True
+        self._check_health(alive)
+        return self.failed & ~before
+
+    def _check_health(self, alive: np.ndarray) -> None:
+        """Mark the stepped runs that MuJoCo warned about, that tipped over or lifted a wheel."""
+        ix = self._ix
+        warned = alive & self.batch.warning[:, :, 1].any(axis=1)
+        self.warned |= warned
+        up_z = np.clip(self._xmat[:, ix.chassis_body, 8], -1.0, 1.0)
+        tipped = np.degrees(np.arccos(up_z)) > MAX_TILT_DEG
+        lift = np.maximum(self._xpos[:, ix.left_wheel_body, 2], self._xpos[:, ix.right_wheel_body, 2])
+        lifted = lift - self._radius_m > self._lift_limit_m
+        self.failed |= alive & (warned | tipped | lifted | ~np.isfinite(up_z))
+
+
+def _shared(scenario: Scenario) -> tuple:
+    """What runs of one batch must share."""
+    physics = scenario.physics
+    return model_spec(scenario), substeps(scenario), scenario.control_period_s, physics.start_at_speed
