@@ -1,0 +1,191 @@
+"""The batch engine on the physics backend: ``mujoco.batch`` runs against the local executor's.
+
+The plant is the scalar plant bit for bit (same start state, same commands: the same path,
+:func:`test_the_batch_plant_follows_the_scalar_plant_bit_for_bit`). The controller's vectorised
+maths differs from the scalar law in the last bits (as on the kinematic backend), and the
+contact dynamics amplify such differences over a run (a 1e-16 difference in a pre-alignment
+command grows to ~1e-12 m in 1 s and ~1e-6 m in 3 s, as a 1-ulp change of the start does in the
+scalar loop alone): rows agree in every discrete column and within :data:`PHYSICS_TOL_M` in
+the others over these short runs (sweeps/README.md "Executors").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from conftest import scenario_dict
+from geofence_mujoco.config.loading import parse_scenario
+from geofence_mujoco.core.feasibility import wrap_angle
+from geofence_mujoco.physics.batch_plant import BatchPhysicsPlant
+from geofence_mujoco.runs.runner import simulate
+from geofence_mujoco.sweep import batch
+from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask, run_chunk_tasks, run_task
+from geofence_mujoco.sweep.executors import chunk_tasks
+from geofence_mujoco.sweep.plan import plan_sweep
+from geofence_mujoco.sweep.spec import load_sweep
+from test_sweep import write_sweep
+
+PHYSICS_TOL_M = 1e-4
+"""Largest difference allowed between a batch and a local value of these 2-3 s physics runs
+[m, or relative above 1]: the measured largest is ~1e-6 (module docstring)."""
+
+PRESET_ROBOTS = {
+    "khepera4": {"preset": "khepera4", "speed": 0.5},
+    "epuck": {"preset": "epuck", "speed": 0.1},
+    "turtlebot3_burger": {"preset": "turtlebot3_burger", "speed": 0.18},
+}
+"""Each preset at a speed under its wheel limit."""
+
+
+def physics_base(duration_s: float, robot: dict) -> dict:
+    """A physics scenario with the robust layer on, noise and the robot ``robot``."""
+    return scenario_dict(
+        backend="physics",
+        duration=duration_s,
+        controller={"rate_hz": 100, "robust": {"enabled": True}},
+        robot={"wheel_speed_limit": None, "prealign": True, **robot},
+        sensors={"position_noise_std": 0.002, "heading_noise_std_deg": 0.5},
+    )
+
+
+def planned(folder, sweep: dict, base: dict) -> list[RunTask]:
+    """The feasible runs of a sweep over ``base``, as tasks."""
+    plan = plan_sweep(load_sweep(write_sweep(folder, sweep, base)))
+    return [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None]
+
+
+def differences(local: dict, other: dict, tol: float = PHYSICS_TOL_M) -> list[str]:
+    """Columns where two rows differ: numbers beyond ``tol``, anything else at all."""
+    if set(local) != set(other):
+        return [f"columns {sorted(set(local) ^ set(other))}"]
+    out = []
+    for key, value in local.items():
+        if key in TIMING_COLUMNS:
+            continue
+        got = other[key]
+        if isinstance(value, float) and isinstance(got, float) and not isinstance(value, bool):
+            same = value == got or abs(value - got) <= tol * max(1.0, abs(value))
+        else:
+            same = value == got and type(value) is type(got)
+        if not same:
+            out.append(f"{key}: {value!r} != {got!r}")
+    return out
+
+
+def largest_differences(pairs) -> dict[str, float]:
+    """Per float column: the largest |local - batch| over (local, batch) row pairs."""
+    out: dict[str, float] = {}
+    for local, other in pairs:
+        for key, value in local.items():
+            got = other.get(key)
+            if key in TIMING_COLUMNS or isinstance(value, bool) or not isinstance(value, float):
+                continue
+            if isinstance(got, float) and math.isfinite(value) and math.isfinite(got):
+                out[key] = max(out.get(key, 0.0), abs(value - got))
+    return out
+
+
+def compare(tasks: list[RunTask]) -> tuple[list[dict], dict[int, dict]]:
+    """The local rows of ``tasks`` and their batch rows by run index."""
+    local = [run_task(task) for task in tasks]
+    rows = {row["run"]: row for chunk in chunk_tasks(tasks) for row in run_chunk_tasks(chunk)}
+    return local, rows
+
+
+MIXED_SWEEP = {
+    "name": "physics-equality",
+    "base": "base.yaml",
+    "seed": 11,
+    "samples": 8,
+    "grid": {
+        "robot.saturation": ["clip", "scale", "turn_priority"],
+        "controller.root": ["small", "large"],
+        "geometry.orbit.direction": ["ccw", "cw"],
+    },
+    "random": {
+        "sensors.seed": {"integers": [0, 1_000_000]},
+        "sensors.latency_steps": {"choice": [0, 1, 2]},
+    },
+    "start": {"position": {"region": "disc", "margin": 0.05}, "heading": "uniform"},
+}
+
+
+def test_the_batch_plant_follows_the_scalar_plant_bit_for_bit():
+    raw = physics_base(1.0, {"speed": 0.5, "wheel_speed_limit": 0.814, "prealign": True})
+    raw["sensors"]["latency_steps"] = 1
+    raw["robot"]["start"] = {"x": 0.8, "y": 0.1, "heading_deg": 20.0}
+    scenario = parse_scenario(raw)
+    cols = simulate(scenario).cols
+    plant = BatchPhysicsPlant([scenario, scenario])
+    x, y, heading = plant.start_pose()
+    for k in range(cols["t"].size):
+        assert (x[1], y[1], wrap_angle(heading[1])) == (cols["x"][k], cols["y"][k], cols["heading_rad"][k]), k
+        plant.apply(np.full(2, cols["v_left_mps"][k]), np.full(2, cols["v_right_mps"][k]))
+        assert not plant.advance().any()
+        x, y, heading = plant.pose()
+
+
+def test_physics_rows_equal_local_rows_with_noise_latency_saturation_roots_directions(tmp_path):
+    tasks = planned(tmp_path, MIXED_SWEEP, physics_base(2.0, PRESET_ROBOTS["khepera4"]))
+    local, rows = compare(tasks)
+    assert len(local) >= 24
+    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    assert not {k: v for k, v in mismatches.items() if v}
+    scenarios = {t.index: t.scenario for t in tasks}
+    ran = [scenarios[row["run"]] for row in local]
+    assert {s.sensors.latency_steps for s in ran} == {0, 1, 2}
+    assert {(s.controller.root, s.geometry.orbit.direction) for s in ran} == {
+        (root, direction) for root in ("small", "large") for direction in ("ccw", "cw")
+    }
+    assert any(r["prealigned"] for r in local) and any(not r["prealigned"] for r in local)
+    assert all(isinstance(r["robust.course_tau_slip_s"], float) for r in local)  # course compensation ran
+    assert max(largest_differences((r, rows[r["run"]]) for r in local).values()) < PHYSICS_TOL_M
+
+
+def test_a_failed_physics_run_is_no_longer_stepped_and_the_others_go_on():
+    raw = physics_base(2.0, {"speed": 0.5, "wheel_speed_limit": 0.814, "prealign": False})
+    scenario = parse_scenario(raw)
+    plant = BatchPhysicsPlant([scenario, scenario])
+    plant.apply(np.array([0.3, 0.3]), np.array([0.3, 0.3]))
+    plant.failed[0] = True  # as if run 0 had tipped: only run 1 is stepped
+    qpos = plant.batch.bind("qpos")[0].copy()
+    plant.advance()
+    assert np.array_equal(plant.batch.bind("qpos")[0], qpos) and not plant.failed[1]
+
+
+def test_physics_and_kinematic_runs_go_to_separate_chunks():
+    physics = parse_scenario(physics_base(1.0, PRESET_ROBOTS["khepera4"]))
+    kinematic = parse_scenario(scenario_dict(duration=1.0, controller={"rate_hz": 100}))
+    tasks = [RunTask(i, s) for i, s in enumerate([physics, kinematic, physics])]
+    chunks = chunk_tasks(tasks)
+    assert sorted(len(c) for c in chunks) == [1, 2]
+    assert batch.chunk_shape(physics).max_runs == batch.PHYSICS_CHUNK_RUNS
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", sorted(PRESET_ROBOTS))
+def test_physics_rows_equal_local_rows_for_each_preset(tmp_path, preset):
+    sweep = {**MIXED_SWEEP, "samples": 6}
+    tasks = planned(tmp_path, sweep, physics_base(3.0, PRESET_ROBOTS[preset]))
+    local, rows = compare(tasks)
+    assert len(local) >= 12
+    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    assert not {k: v for k, v in mismatches.items() if v}
+
+
+@pytest.mark.slow
+def test_physics_rows_equal_local_rows_on_geometry_in_general_position(tmp_path):
+    sweep = {**MIXED_SWEEP, "samples": 6}
+    base = physics_base(3.0, PRESET_ROBOTS["khepera4"])
+    base["geometry"]["orbit"].update({"center": [1.5, -0.8], "radius": 0.6})
+    base["geometry"]["fence"].update({"center": [1.2, -0.45], "radius": 1.25})
+    tasks = planned(tmp_path, sweep, base)
+    frames = {t.scenario.law_geometry.frame for t in tasks}
+    assert all(f.rotation_rad != 0.0 and f.origin != 0.0 and f.scale_m != 1.0 for f in frames)
+    local, rows = compare(tasks)
+    assert len(local) >= 12
+    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    assert not {k: v for k, v in mismatches.items() if v}
