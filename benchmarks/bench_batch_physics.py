@@ -7,7 +7,8 @@ feasible runs, in ``--rounds`` alternating rounds (a shared machine's load comes
 1. **overhead**: the batch executor (1 worker, in this process) against the bare
    ``mujoco.batch`` stepping of the same runs (the same chunks and start states, the same
    substeps and kinematics per control step, no controller): target at most
-   :data:`OVERHEAD_TARGET` x;
+   :data:`OVERHEAD_TARGET` x; shown for the whole executor (laws, starts, start states built)
+   and for the chunks' loops alone (the rows' ``wall_time_s``);
 2. **throughput**: the batch executor with ``--workers`` processes against the local executor
    with as many: target at least :data:`THROUGHPUT_TARGET` x.
 
@@ -93,19 +94,21 @@ def main() -> None:
     overrides = [f"samples={args.samples}", f"set.duration={args.duration}"]
     plan = plan_sweep(load_sweep(SWEEP, overrides))
     tasks = [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None]
-    bare, batch1, batch_n, local_n = [], [], [], []
+    bare, batch1, loop1, batch_n, local_n = [], [], [], [], []
     local_rows: dict[int, dict] = {}
     batch_rows: dict[int, dict] = {}
     for _ in range(args.rounds):
         bare.append(bare_seconds(tasks))
         seconds, batch_rows = timed_rows(BatchExecutor(1), tasks)
         batch1.append(seconds)
+        loop1.append(sum(row.get("wall_time_s") or 0.0 for row in batch_rows.values()))
         seconds, _ = timed_rows(BatchExecutor(args.workers), tasks)
         batch_n.append(seconds)
         seconds, local_rows = timed_rows(LocalExecutor(args.workers), tasks)
         local_n.append(seconds)
     n = len(tasks)
     overhead = min(batch1) / min(bare)
+    loop_overhead = min(loop1) / min(bare)
     throughput = min(local_n) / min(batch_n)
     diffs = largest_differences(local_rows, batch_rows)
     same_outcome = sum(local_rows[r]["outcome"] == batch_rows[r]["outcome"] for r in local_rows)
@@ -121,6 +124,8 @@ def main() -> None:
         "bare_batch_s_per_run": min(bare) / n,
         "batch_1worker_s_per_run": min(batch1) / n,
         "overhead_ratio": overhead,
+        "batch_loop_s_per_run": min(loop1) / n,
+        "loop_overhead_ratio": loop_overhead,
         "overhead_target": OVERHEAD_TARGET,
         "workers": args.workers,
         "batch_workers_s_per_run": min(batch_n) / n,
@@ -137,7 +142,8 @@ def main() -> None:
         ("sweep", f"{n} runs of {result['control_steps_per_run']} steps ({' '.join(overrides)})"),
         ("bare batch", f"{1e3 * min(bare) / n:.2f} ms per run (mujoco.batch stepping only)"),
         ("batch, 1 worker", f"{1e3 * min(batch1) / n:.2f} ms per run"),
-        ("batch / bare", f"{overhead:.3f} (target <= {OVERHEAD_TARGET:g})"),
+        ("batch / bare", f"{overhead:.3f} (target <= {OVERHEAD_TARGET:g}; laws, starts and states included)"),
+        ("loop / bare", f"{loop_overhead:.3f} (the chunks' loops alone: wall_time_s of the rows)"),
         (f"local, {w} workers", f"{1e3 * min(local_n) / n:.2f} ms per run"),
         (f"batch, {w} workers", f"{1e3 * min(batch_n) / n:.2f} ms per run"),
         ("local / batch", f"{throughput:.2f} (target >= {THROUGHPUT_TARGET:g})"),

@@ -46,8 +46,8 @@ EQUALITY_SWEEP = {
 }
 
 
-def differences(local: dict, other: dict) -> list[str]:
-    """Columns where two rows differ: numbers beyond :data:`TOL`, anything else at all."""
+def differences(local: dict, other: dict, tol: float = TOL) -> list[str]:
+    """Columns where two rows differ: numbers beyond ``tol``, anything else at all."""
     if set(local) != set(other):
         return [f"columns {sorted(set(local) ^ set(other))}"]
     out = []
@@ -56,7 +56,7 @@ def differences(local: dict, other: dict) -> list[str]:
             continue
         got = other[key]
         if isinstance(value, float) and isinstance(got, float) and not isinstance(value, bool):
-            same = value == got or abs(value - got) <= TOL * max(1.0, abs(value))
+            same = value == got or abs(value - got) <= tol * max(1.0, abs(value))
         else:
             same = value == got and type(value) is type(got)
         if not same:

@@ -26,6 +26,7 @@ from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask, run_chunk_tas
 from geofence_mujoco.sweep.executors import chunk_tasks
 from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
+from test_batch import differences
 from test_sweep import write_sweep
 
 PHYSICS_TOL_M = 1e-4
@@ -55,24 +56,6 @@ def planned(folder, sweep: dict, base: dict) -> list[RunTask]:
     """The feasible runs of a sweep over ``base``, as tasks."""
     plan = plan_sweep(load_sweep(write_sweep(folder, sweep, base)))
     return [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None]
-
-
-def differences(local: dict, other: dict, tol: float = PHYSICS_TOL_M) -> list[str]:
-    """Columns where two rows differ: numbers beyond ``tol``, anything else at all."""
-    if set(local) != set(other):
-        return [f"columns {sorted(set(local) ^ set(other))}"]
-    out = []
-    for key, value in local.items():
-        if key in TIMING_COLUMNS:
-            continue
-        got = other[key]
-        if isinstance(value, float) and isinstance(got, float) and not isinstance(value, bool):
-            same = value == got or abs(value - got) <= tol * max(1.0, abs(value))
-        else:
-            same = value == got and type(value) is type(got)
-        if not same:
-            out.append(f"{key}: {value!r} != {got!r}")
-    return out
 
 
 def largest_differences(pairs) -> dict[str, float]:
@@ -132,7 +115,7 @@ def test_physics_rows_equal_local_rows_with_noise_latency_saturation_roots_direc
     tasks = planned(tmp_path, MIXED_SWEEP, physics_base(2.0, PRESET_ROBOTS["khepera4"]))
     local, rows = compare(tasks)
     assert len(local) >= 24
-    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
     assert not {k: v for k, v in mismatches.items() if v}
     scenarios = {t.index: t.scenario for t in tasks}
     ran = [scenarios[row["run"]] for row in local]
@@ -172,7 +155,7 @@ def test_physics_rows_equal_local_rows_for_each_preset(tmp_path, preset):
     tasks = planned(tmp_path, sweep, physics_base(3.0, PRESET_ROBOTS[preset]))
     local, rows = compare(tasks)
     assert len(local) >= 12
-    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
     assert not {k: v for k, v in mismatches.items() if v}
 
 
@@ -187,5 +170,5 @@ def test_physics_rows_equal_local_rows_on_geometry_in_general_position(tmp_path)
     assert all(f.rotation_rad != 0.0 and f.origin != 0.0 and f.scale_m != 1.0 for f in frames)
     local, rows = compare(tasks)
     assert len(local) >= 12
-    mismatches = {row["run"]: differences(row, rows[row["run"]]) for row in local}
+    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
     assert not {k: v for k, v in mismatches.items() if v}
