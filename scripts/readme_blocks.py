@@ -1,6 +1,8 @@
-"""Regenerate the README's generated blocks from real runs and committed reports.
+"""Regenerate the generated blocks of README.md and of the documentation pages (``docs/**/*.md``).
 
-Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in README.md:
+Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->``. README.md holds every
+block of :data:`README_BLOCKS`; a page may hold any block of :data:`BLOCKS` by name (a name that is
+not one is an error), and each block is made once per invocation, whichever files hold it:
 
 * ``check-example``, ``run-example``: what ``check`` and ``run --no-video`` print for
   ``scenarios/khepera_experiment.yaml`` (run now, in-process);
@@ -16,16 +18,21 @@ Each block sits between ``<!-- begin:NAME -->`` and ``<!-- end:NAME -->`` in REA
 * ``provenance``: the versions the run-now blocks are made with (this environment) and those
   each committed report records (:mod:`geofence_mujoco.provenance`).
 
-    python scripts/readme_blocks.py           # rewrite README.md
-    python scripts/readme_blocks.py --check   # exit 1 if README.md is stale (a test runs this)
+* ``cli-reference``: every command and flag of the command line, with its help text (argparse);
+* ``timings``: the times the committed benchmarks and reports measured, with their machine.
+
+    python scripts/readme_blocks.py           # rewrite README.md and docs/**/*.md
+    python scripts/readme_blocks.py --check   # exit 1 if any of them is stale (tests run this)
     python scripts/readme_blocks.py --diff    # exit 1 if stale, listing every number that moved
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import dataclasses
 import difflib
+import functools
 import io
 import json
 import os
@@ -40,6 +47,7 @@ from geofence_mujoco.cli.app import main as cli_main
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
+DOCS = REPO / "docs"
 EXAMPLE = "scenarios/khepera_experiment.yaml"
 API_EXAMPLE = "examples/api_example.py"
 DIAGNOSIS_VARIANTS = {
@@ -515,6 +523,79 @@ def provenance() -> str:
     return _table(("numbers", "made with"), rows)
 
 
+def _flags(action: argparse.Action) -> str:
+    if not action.option_strings:
+        return f"`{action.metavar or action.dest}`"
+    takes = action.nargs != 0
+    metavar = action.metavar or action.dest.upper()
+    return ", ".join(f"`{o} {metavar}`" if takes else f"`{o}`" for o in action.option_strings)
+
+
+def _help(action: argparse.Action) -> str:
+    text = " ".join((action.help or "").split())
+    if action.choices and not isinstance(action, argparse._SubParsersAction):
+        text += " (one of " + ", ".join(f"`{c}`" for c in action.choices) + ")"
+    return text.replace("%%", "%").replace("<", "&lt;").replace(">", "&gt;")
+
+
+def cli_reference() -> str:
+    """Every command of ``geofence-mujoco`` with its description and every flag with its help text."""
+    from geofence_mujoco.cli.app import parser
+
+    top = parser()
+    sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    summary = {a.dest: a.help for a in sub._choices_actions}
+    out = [
+        _table(("command", "what it does"), [(f"[`{n}`](#{n})", summary[n]) for n in sub.choices]),
+        "",
+        "`geofence-mujoco --version` prints the version; `geofence-mujoco --help` lists the commands; "
+        "`python -m geofence_mujoco` is the same program.",
+    ]
+    for name, command in sub.choices.items():
+        usage = " ".join(command.format_usage().split())
+        usage = usage.removeprefix("usage: ")
+        rows = [(_flags(a), _help(a)) for a in command._actions if not isinstance(a, argparse._HelpAction)]
+        out += ["", f"### `{name}`", "", _help(argparse.Action([], "", help=command.description)), ""]
+        if command.epilog:
+            out += [_help(argparse.Action([], "", help=command.epilog)), ""]
+        out += ["```text", usage, "```", "", _table(("argument", "what"), rows)]
+    return "\n".join(out)
+
+
+def timings() -> str:
+    """The times the committed benchmarks and reports measured, each with the machine it ran on."""
+
+    def load(path: str) -> dict:
+        return json.loads((REPO / path).read_text())
+
+    phys, video, sweep = load("benchmarks/results/physics.json"), load("benchmarks/results/video.json"), \
+        load("reports/bench_sweep.json")  # fmt: skip
+    shield = load("reports/shield_evidence.json")
+    rows = [
+        (f"a {phys['duration_s']:g} s `{phys['scenario']}` run on the physics backend, no video",
+         f"{phys['full_s']:.2f} s", phys["machine"], "`benchmarks/results/physics.json`"),
+        (f"video of `{video['scenario']}`: {video['frames']} frames, {video['size']}, rendered + encoded",
+         f"{video['workers_default_s']:.1f} s with {video['default_workers']} workers, "
+         f"{video['workers_1_s']:.1f} s with 1", f"{video['cores']} cores",
+         "`benchmarks/results/video.json`"),
+        (f"one {sweep['duration_s']:g} s physics run inside a sweep",
+         f"{sweep['sweep_1_worker_s_per_run']:.2f} s (1 worker), {sweep['sweep_2_workers_s_per_run']:.2f} s "
+         "per run with 2 workers", sweep["machine"], "`reports/bench_sweep.json`"),
+    ]  # fmt: skip
+    for name in MAPS:
+        m = load(f"reports/maps/{name}/map.json")
+        rows.append((
+            f"`map` of `{name}`: {m['runs']:,} kinematic runs of {m['duration_s']:g} s",
+            f"{m['wall_time_s']:.0f} s ({m['per_run_ms']:.2f} ms per run)", "not recorded",
+            f"`reports/maps/{name}/map.json`",
+        ))  # fmt: skip
+    rows.append((
+        f"the shield evidence: every policy's {shield['duration_s']:g} s `{shield['scenario']}` episodes",
+        f"{shield['wall_s']:.0f} s in one process", "not recorded", "`reports/shield_evidence.json`",
+    ))  # fmt: skip
+    return _table(("what", "took", "machine", "measured in"), rows)
+
+
 BLOCKS = {
     "provenance": provenance,
     "check-example": check_example,
@@ -540,21 +621,50 @@ BLOCKS = {
     "shield-evidence": shield_evidence,
     "maps": maps,
     "benchmarks": benchmarks,
+    "cli-reference": cli_reference,
+    "timings": timings,
 }
+"""Every block by name, with the function that makes its body."""
+
+README_BLOCKS = tuple(name for name in BLOCKS if name not in ("cli-reference", "timings"))
+"""The blocks README.md must hold (the documentation pages may hold any of :data:`BLOCKS`)."""
+
+MARKER = re.compile(r"<!-- begin:(?P<name>[a-z0-9-]+) -->")
 
 
-def render(text: str) -> str:
-    for name, make in BLOCKS.items():
+@functools.cache
+def _body(name: str) -> str | None:
+    """The block's body, made once per invocation; None when a file it reads is missing."""
+    try:
+        return BLOCKS[name]()
+    except FileNotFoundError as err:
+        print(f"block {name}: {err.filename} is missing; left as it was", file=sys.stderr)
+        return None
+
+
+def render(text: str, path: Path = README) -> str:
+    """``text`` (the content of ``path``) with every generated block made anew.
+
+    README.md must hold every block of :data:`README_BLOCKS`; any other file, the blocks it names.
+    """
+    label = path.relative_to(REPO) if path.is_relative_to(REPO) else path
+    names = README_BLOCKS if path == README else tuple(dict.fromkeys(MARKER.findall(text)))
+    for name in names:
+        if name not in BLOCKS:
+            raise SystemExit(f"{label} has a block {name!r}, which is not one of readme_blocks.BLOCKS")
         pattern = re.compile(rf"(<!-- begin:{name} -->\n)(?:.*?\n)?(<!-- end:{name} -->)", re.S)
         if not pattern.search(text):
-            raise SystemExit(f"README.md has no block {name!r}")
-        try:
-            body = make()
-        except FileNotFoundError as err:
-            print(f"block {name}: {err.filename} is missing; left as it was", file=sys.stderr)
+            raise SystemExit(f"{label} has no block {name!r}")
+        body = _body(name)
+        if body is None:
             continue
         text = pattern.sub(lambda m, body=body: m.group(1) + body + "\n" + m.group(2), text)
     return text
+
+
+def files() -> list[Path]:
+    """README.md and every documentation page, the files whose blocks are generated."""
+    return [README, *sorted(DOCS.rglob("*.md"))] if DOCS.is_dir() else [README]
 
 
 NUMBER = re.compile(r"[-+]?\d[\d,]*(?:\.\d+)?(?:e[-+]?\d+)?")
@@ -591,18 +701,25 @@ def drift(old: str, new: str) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    old = README.read_text(encoding="utf-8")
-    new = render(old)
+    stale, moved = [], []
+    for path in files():
+        old = path.read_text(encoding="utf-8")
+        new = render(old, path)
+        if new == old:
+            continue
+        stale.append(path)
+        if "--diff" in argv:
+            label = "" if path == README else f"{path.relative_to(REPO)}: "
+            moved += [label + line for line in drift(old, new)]
+        elif "--check" not in argv:
+            path.write_text(new, encoding="utf-8")
     if "--diff" in argv:
-        moved = drift(old, new)
         print("\n".join(moved) if moved else "README.md: no generated number moved")
         return 1 if moved else 0
-    if "--check" in argv:
-        if new != old:
-            print("README.md is stale: run python scripts/readme_blocks.py", file=sys.stderr)
-            return 1
-        return 0
-    README.write_text(new, encoding="utf-8")
+    if "--check" in argv and stale:
+        for path in stale:
+            print(f"{path.relative_to(REPO)} is stale: run python scripts/readme_blocks.py", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -29,8 +29,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "identify",
         help=SUMMARY,
         description="Identify the scenario's MuJoCo robot (its preset with its explicit dimensions): "
-        "steady circles, a turn-rate step, launches and a closed-loop gain scan (about 20 s on "
-        "one core). Write the plant facts the robust layer uses for it to a facts file; name "
+        "steady circles, a turn-rate step, launches and a closed-loop gain scan (--no-gain-scan "
+        "skips it). Write the plant facts the robust layer uses for it to a facts file; name "
         "that file in the scenario's robot.plant_facts.",
     )
     options.add_source(parser, "scenario", "scenario YAML file (its robot is identified)")

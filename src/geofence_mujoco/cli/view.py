@@ -19,8 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser = sub.add_parser(
         "view",
         help=SUMMARY,
-        description="Watch the closed loop live in MuJoCo's viewer (keys: README, 'Watching it live'); with "
-        "--duration and --screenshot it runs headless. Exit code of the last run viewed.",
+        description="Watch the closed loop live in MuJoCo's viewer (space pauses, R restarts, +/- "
+        "change the speed, B switches to the baseline, P pushes the robot); with --duration and "
+        "--screenshot it runs headless. Exit code of the last run viewed.",
     )
     options.add_source(parser, "scenario", "scenario YAML file")
     options.add_set(parser, "robot.speed=0.3")
