@@ -289,19 +289,22 @@ def make_controller(scenario: Scenario, law: MobiusLaw, setup: RobustSetup | Non
     setup = setup or robust_setup(scenario)
     if not setup.enabled:
         return LawController(law, drive)
-    parts = setup.parts
+    return RobustLaw(law, drive, **_robust_inputs(scenario, setup.parts))
+
+
+def _robust_inputs(scenario: Scenario, parts: dict[str, bool]) -> dict:
+    """The robust layer's input-side settings (:class:`~geofence_mujoco.loop.robust.RobustLaw`),
+    the same for every law that runs behind it."""
     facts = scenario_plant_facts(scenario)
-    return RobustLaw(
-        law,
-        drive,
-        scenario.control_period_s,
-        scenario.sensors.latency_steps,
-        course_compensation=parts["course_compensation"],
-        latency_compensation=parts["latency_compensation"],
-        speed_feedback=parts["speed_feedback"],
-        ramp_accel_mps2=ramp_accel_mps2(facts, parts),
-        prior_tau_slip_s=facts.slip_time_s,
-    )
+    return {
+        "period_s": scenario.control_period_s,
+        "latency_steps": scenario.sensors.latency_steps,
+        "course_compensation": parts["course_compensation"],
+        "latency_compensation": parts["latency_compensation"],
+        "speed_feedback": parts["speed_feedback"],
+        "ramp_accel_mps2": ramp_accel_mps2(facts, parts),
+        "prior_tau_slip_s": facts.slip_time_s,
+    }
 
 
 def cbf_setup(scenario: Scenario) -> CbfSetup:
@@ -382,19 +385,7 @@ def make_cbf_law(scenario: Scenario, setup: CbfSetup | None = None) -> CbfLaw:
 def make_cbf_controller(scenario: Scenario, drive: Drive, setup: CbfSetup | None = None) -> CbfController:
     """The CBF law behind the robust parts that transfer to it (:func:`cbf_setup`)."""
     setup = setup or cbf_setup(scenario)
-    parts = setup.parts
-    facts = scenario_plant_facts(scenario)
-    return CbfController(
-        make_cbf_law(scenario, setup),
-        drive,
-        scenario.control_period_s,
-        scenario.sensors.latency_steps,
-        course_compensation=parts["course_compensation"],
-        latency_compensation=parts["latency_compensation"],
-        speed_feedback=parts["speed_feedback"],
-        ramp_accel_mps2=ramp_accel_mps2(facts, parts),
-        prior_tau_slip_s=facts.slip_time_s,
-    )
+    return CbfController(make_cbf_law(scenario, setup), drive, **_robust_inputs(scenario, setup.parts))
 
 
 def make_sensor_model(scenario: Scenario) -> SensorModel:

@@ -23,7 +23,6 @@ robust layer (:mod:`geofence_mujoco.loop.robust`) that mean the same thing for a
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -36,10 +35,7 @@ from geofence_mujoco.core.cbf import (
     sampled_floor_m2,
     turn_rate_bound_radps,
 )
-from geofence_mujoco.core.wheels import Drive, WheelCommand
-from geofence_mujoco.loop.controller import Command, Pose
-from geofence_mujoco.loop.kinematic import arc, carry_over_latency
-from geofence_mujoco.loop.robust import NOISE_SIGMAS, CourseEstimator, noise_averaging
+from geofence_mujoco.loop.robust import NOISE_SIGMAS, RobustLaw, noise_averaging
 
 CBF_ROBUST_PARTS = (
     "gain_cap",
@@ -198,69 +194,30 @@ class FilterStats(NamedTuple):
 
 
 @dataclass
-class CbfController:
+class CbfController(RobustLaw):
     """The CBF-QP law as a :class:`~geofence_mujoco.loop.controller.Controller`; stateful, one per run.
 
-    Each :meth:`command` takes the encoders' forward speed (the ramp starts from it and, with
-    ``speed_feedback``, the filter is evaluated at it), predicts the measured pose over the
-    latency, filters and saturates; :meth:`sent` records the body twist actually held. Every
-    law step's :class:`FilterStep` is kept in :attr:`record`.
+    The robust layer's input side (:class:`~geofence_mujoco.loop.robust.RobustLaw`: encoder
+    speed, ramp, course estimate, latency prediction, what was sent) around the filter instead
+    of the Möbius law; ``clamped`` of a command is a conflict. Every law step's
+    :class:`FilterStep` is kept in :attr:`record`.
 
     Attributes:
-        law: the CBF law with the gains and h_margin in force.
-        drive: the wheels the command is saturated for (the Möbius law's ``make_drive``).
-        period_s: control period [s].
-        latency_steps: sensor latency [control steps].
-        course_compensation: feed the filter the estimated course instead of the heading.
-        latency_compensation: predict the pose over latency plus half a hold.
-        speed_feedback: evaluate the filter at the encoder speed.
-        ramp_accel_mps2: forward acceleration of the speed ramp [m/s^2]; inf for none.
-        prior_tau_slip_s: the plant's identified slip time, where the course estimate starts [s].
+        law: the CBF law with the gains and h_margin in force (the other attributes are
+            :class:`~geofence_mujoco.loop.robust.RobustLaw`'s).
     """
 
     law: CbfLaw
-    drive: Drive
-    period_s: float
-    latency_steps: int = 0
-    course_compensation: bool = False
-    latency_compensation: bool = False
-    speed_feedback: bool = False
-    ramp_accel_mps2: float = math.inf
-    prior_tau_slip_s: float = 0.0
     record: list[FilterStep] = field(default_factory=list, init=False)
 
-    def __post_init__(self) -> None:
-        self.course = CourseEstimator(self.period_s, self.latency_steps, self.prior_tau_slip_s)
-        self._history: deque[tuple[float, float]] = deque(maxlen=self.latency_steps + 1)
-        self._speed_mps = self.law.speed_mps
-        self._omega_radps = 0.0
-        self._measured_speed_mps = self.law.speed_mps
-
-    @property
-    def course_tau_slip_s(self) -> float | None:
-        """The course estimate's slip time [s]; None without course compensation."""
-        return self.course.tau_slip_s if self.course_compensation else None
-
-    def command(self, measured_pose: Pose, encoder_speeds: tuple[float, float] | None) -> Command:
-        """The filtered, saturated command for a measured pose (``clamped``: a conflict)."""
-        if encoder_speeds is not None:
-            self._measured_speed_mps = 0.5 * (encoder_speeds[0] + encoder_speeds[1])
-        out = self._filter(*measured_pose)
-        omega = float(out.omega_radps)
+    def _observe(self, out: CbfOutput) -> None:
+        """Keep the law step's filter figures."""
         self.record.append(
             FilterStep(
                 float(out.h), bool(out.active), bool(out.conflict),
-                float(out.constraint_a), float(out.constraint_b), omega,
+                float(out.constraint_a), float(out.constraint_b), float(out.omega_radps),
             )
         )  # fmt: skip
-        return Command(self.drive.command(self._speed_command(), omega), omega, bool(out.conflict))
-
-    def sent(self, wheels: WheelCommand) -> None:
-        """The wheel command actually held for the coming control period (after saturation)."""
-        speed_mps, omega_radps = self.drive.twist(wheels)
-        self._speed_mps, self._omega_radps = speed_mps, omega_radps
-        self._history.append((speed_mps, omega_radps))
-        self.course.applied(omega_radps)
 
     def stats(self) -> FilterStats:
         """The filter's record so far, summed up."""
@@ -270,21 +227,3 @@ class CbfController:
         return FilterStats(
             len(self.record), int(table[:, 1].sum()), int(table[:, 2].sum()), float(table[:, 0].min())
         )
-
-    def _speed_command(self) -> float:
-        """The forward speed to command this step: v, reached along the ramp [m/s]."""
-        return min(self.law.speed_mps, self._measured_speed_mps + self.ramp_accel_mps2 * self.period_s)
-
-    def _filter(self, x_m: float, y_m: float, heading_rad: float) -> CbfOutput:
-        """The filter at a measured pose, with the course and latency compensation."""
-        if self.course_compensation:
-            self.course.update(x_m, y_m, heading_rad)
-        if self.latency_compensation:
-            sent = list(self._history)[-self.latency_steps :] if self.latency_steps else []
-            x_m, y_m, heading_rad = carry_over_latency(x_m, y_m, heading_rad, sent, self.period_s)
-            half_s = 0.5 * self.period_s
-            x_m, y_m, heading_rad = arc(x_m, y_m, heading_rad, self._speed_mps, self._omega_radps, half_s)
-        if self.course_compensation:
-            heading_rad += self.course.tau_slip_s * self._omega_radps
-        speed = self._measured_speed_mps if self.speed_feedback else None
-        return self.law.omega(x_m, y_m, heading_rad, speed)

@@ -387,8 +387,12 @@ class RobustLaw:
         if encoder_speeds is not None:
             self._measured_speed_mps = 0.5 * (encoder_speeds[0] + encoder_speeds[1])
         out = self._omega(*measured_pose)
+        self._observe(out)
         omega = float(out.omega_radps)
         return Command(self.drive.command(self._speed_command(), omega), omega, bool(out.clamped))
+
+    def _observe(self, out: LawOutput) -> None:
+        """What a subclass keeps of each law step (nothing here)."""
 
     def sent(self, wheels: WheelCommand) -> None:
         """The wheel command actually held for the coming control period (after saturation)."""
@@ -402,8 +406,9 @@ class RobustLaw:
         ramp = self._measured_speed_mps + self.ramp_accel_mps2 * self.period_s
         return min(self.law.speed_mps, ramp)
 
-    def _omega(self, x_m: float, y_m: float, heading_rad: float) -> LawOutput:
-        """The law's turn rate for a measured pose, with the course and latency compensation."""
+    def _omega(self, x_m: float, y_m: float, heading_rad: float):
+        """The law's output for a measured pose, with the course and latency compensation (a
+        :class:`LawOutput` for the Möbius law, or whatever the subclass's law returns)."""
         if self.course_compensation:
             self.course.update(x_m, y_m, heading_rad)
         if self.latency_compensation:
