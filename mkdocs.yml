@@ -84,6 +84,7 @@ nav:
       - Concepts and the paper: concepts.md
       - The robot and the physics: robot.md
       - Containment in the physical loop: containment.md
+      - The CBF-QP comparison law: cbf.md
   - Results:
       - Evidence: evidence.md
       - Benchmarks and timings: benchmarks.md

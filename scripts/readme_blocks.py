@@ -153,13 +153,38 @@ def diagnosis() -> str:
     return "\n".join(lines)
 
 
+MARGIN = "sweeps/results/margin_evidence/report.json"
+MARGIN_PRESETS = {
+    "epuck": "sweeps/results/margin_evidence_epuck/report.json",
+    "turtlebot3_burger": "sweeps/results/margin_evidence_turtlebot3_burger/report.json",
+}
+MARGIN_REPORTS = (
+    (MARGIN, ["law"], {}, ""),
+    (MARGIN, ["law", "controller.kappa"], {}, ""),
+    (MARGIN, ["law", "robot.speed"], {}, ""),
+    *((path, ["controller.kappa"], {}, f"{name}, ") for name, path in MARGIN_PRESETS.items()),
+)
+"""The margin evidence's rows (``sweeps/margin_evidence*.yaml``)."""
+EDGE = "reports/margin_edge_starts.json"
+
+
 def containment() -> str:
+    """The first robust layer's evidence (the margin before issue 19)."""
+    return _containment_table(CONTAINMENT_REPORTS)
+
+
+def margin_evidence() -> str:
+    """The derived margin's evidence: Khepera robust vs paper, e-puck and Burger robust."""
+    return _containment_table(MARGIN_REPORTS)
+
+
+def _containment_table(reports) -> str:
     lines = [
         "| sweep | row | paper-feasible starts | accepted | run | breaches | worst margin [m] | "
         "residual median / p95 [cm] | median conv. [s] | never conv. |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for path, by, only, prefix in CONTAINMENT_REPORTS:
+    for path, by, only, prefix in reports:
         file = REPO / path
         if not file.exists():
             continue
@@ -185,27 +210,46 @@ def containment() -> str:
 
 
 def paired() -> str:
-    """The paper's law on the starts the robust layer accepts and on those it refuses."""
+    """The paper's law on the starts the first robust layer accepts and on those it refuses."""
+    return _paired(MAIN, "containment", ("controller.kappa", "robot.speed", "sensors.position_noise_std"))
+
+
+def margin_paired() -> str:
+    """The same for the derived margin."""
+    return _paired(MARGIN, "margin_evidence", ("controller.kappa", "robot.speed"))
+
+
+def _paired(report: str, sweep: str, keys: tuple[str, ...]) -> str:
     import pyarrow.parquet as pq
 
-    def rows(report: str) -> list[dict]:
-        return pq.read_table(REPO / Path(report).with_name("results.parquet")).to_pylist()
-
     def key(r: dict) -> tuple:
-        return r["controller.kappa"], r["robot.speed"], r["sensors.position_noise_std"], r["sample"]
+        return (*(r[k] for k in keys), r["sample"])
 
-    main = rows(MAIN)
-    robust = {key(r): r for r in main if r["law"] == "robust"}
+    rows = pq.read_table(REPO / Path(report).with_name("results.parquet")).to_pylist()
+    robust = {key(r): r for r in rows if r["law"] == "robust"}
     counts = {True: [0, 0], False: [0, 0]}
-    for r in (r for r in main if r["law"] == "paper"):
+    for r in (r for r in rows if r["law"] == "paper"):
         refused = robust[key(r)]["outcome"] == "infeasible"
         counts[refused][0] += 1
         counts[refused][1] += r["outcome"] == "breach"
     (n_acc, b_acc), (n_ref, b_ref) = counts[False], counts[True]
     return (
-        f"On the {n_acc + n_ref} paired starts of `containment`, the paper's law breached "
+        f"On the {n_acc + n_ref} paired starts of `{sweep}`, the paper's law breached "
         f"{b_acc} of the {n_acc} starts the robust layer accepts ({100 * b_acc / n_acc:.1f} %) and "
         f"{b_ref} of the {n_ref} it refuses ({100 * b_ref / n_ref:.1f} %)."
+    )
+
+
+def margin_edge() -> str:
+    """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
+    r = json.loads((REPO / EDGE).read_text())
+    w = r["worst"]
+    return (
+        f"From {r['n_runs']} starts {r['edge_deg']:g} deg inside the robust window's ends (physics, "
+        f"{r['duration_s']:g} s from rest; `scripts/margin_edge_starts.py`, `{EDGE}`), the true |E| "
+        f"went above delta_T in {r['n_above_delta_T']} and left the fence in {r['n_breaches']}; the "
+        f"largest |E| / delta_T was {r['max_E_over_delta_T']:.4f} (at v = {w['speed_mps']:g} m/s; that "
+        f"run's smallest fence margin was {w['min_fence_margin_m']:+.3f} m)."
     )
 
 
@@ -503,6 +547,9 @@ REPORTS = (
     MAIN,
     LONG,
     ROBUST,
+    MARGIN,
+    *MARGIN_PRESETS.values(),
+    EDGE,
 )
 """The committed reports whose numbers the README quotes."""
 
@@ -604,6 +651,9 @@ BLOCKS = {
     "diagnosis": diagnosis,
     "containment": containment,
     "paired": paired,
+    "margin-evidence": margin_evidence,
+    "margin-paired": margin_paired,
+    "margin-edge": margin_edge,
     "yaml-reference": yaml_reference,
     "summary-keys": summary_keys,
     "check-keys": check_keys,

@@ -114,6 +114,12 @@ class RunSummary(_Result):
     saturated_fraction: float = _key("share of control steps with a wheel at its limit")
     max_wheel_speed_mps: float = _key("largest commanded wheel speed [m/s]")
     max_abs_omega_cmd_radps: float = _key("largest |omega| commanded [rad/s]")
+    mean_abs_omega_cmd_radps: float | None = _key(
+        "mean |omega| commanded on the law's steps: the turning effort [rad/s]"
+    )
+    max_abs_omega_rate_radps2: float | None = _key(
+        "largest change of the commanded omega between consecutive law steps, per second [rad/s^2]"
+    )
     prealigned: bool = _key("the robot first turned in place to a feasible heading")
     prealign_time_s: float = _key("time spent pre-aligning [s]")
     thm6: dict[str, Any] | None = _key(

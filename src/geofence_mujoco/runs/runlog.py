@@ -83,6 +83,18 @@ def derive_columns(scenario: Scenario, law: MobiusLaw, loop: LoopResult) -> dict
     return cols
 
 
+def turning_effort(omega_law_radps: np.ndarray, dt_s: float) -> dict[str, float | None]:
+    """Mean |omega| commanded on the law's steps, and the largest change of the command from one
+    law step to the next per second (None without law steps, or without two of them)."""
+    if omega_law_radps.size == 0:
+        return {"mean_abs_omega_cmd_radps": None, "max_abs_omega_rate_radps2": None}
+    rate = float(np.max(np.abs(np.diff(omega_law_radps)))) / dt_s if omega_law_radps.size > 1 else None
+    return {
+        "mean_abs_omega_cmd_radps": float(np.mean(np.abs(omega_law_radps))),
+        "max_abs_omega_rate_radps2": rate,
+    }
+
+
 def convergence_time(t: np.ndarray, orbit_error_m: np.ndarray, tol_m: float) -> float | None:
     """First time after which |orbit error| stays below ``tol_m``; None if it never does."""
     outside = np.flatnonzero(np.abs(orbit_error_m) >= tol_m)
@@ -147,6 +159,7 @@ def summarize(
         "saturated_fraction": float(np.mean(at_limit)),
         "max_wheel_speed_mps": float(np.max(wheel_abs)),
         "max_abs_omega_cmd_radps": float(np.max(np.abs(cols["omega_cmd"]))),
+        **turning_effort(cols["omega_cmd"][law_rows], scenario.control_period_s),
         "prealigned": loop.prealign_time_s > 0.0,
         "prealign_time_s": loop.prealign_time_s,
         "thm6": thm6_check(law, cols) if law_rows.any() else None,

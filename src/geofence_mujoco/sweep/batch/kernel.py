@@ -68,6 +68,10 @@ class ChunkResult:
     max_abs_omega_law: np.ndarray
     max_abs_turn_radps: np.ndarray
     """Largest turn rate the (saturated) wheels made [rad/s]."""
+    sum_abs_omega_law: np.ndarray
+    """Sum of |omega| commanded on the law's steps [rad/s]."""
+    max_omega_step_law: np.ndarray
+    """Largest |change| of the commanded omega between consecutive law steps [rad/s]."""
     prealign_steps: np.ndarray
     law_start_step: np.ndarray
     law_start_pose: np.ndarray
@@ -146,6 +150,10 @@ class Records:
     max_omega_law: np.ndarray
     max_dist2: np.ndarray
     max_turn_radps: np.ndarray
+    sum_abs_omega_law: np.ndarray
+    last_omega_law: np.ndarray
+    """The previous law step's omega (NaN before the first)."""
+    max_omega_step_law: np.ndarray
     clamped_steps: np.ndarray
     limit_steps: np.ndarray
     start_pose_law: np.ndarray
@@ -324,6 +332,9 @@ def _initial_records(n_runs: int, thm6: bool) -> Records:
         max_omega_law=lowest(),
         max_dist2=lowest(),
         max_turn_radps=np.zeros(n_runs),
+        sum_abs_omega_law=np.zeros(n_runs),
+        last_omega_law=np.full(n_runs, np.nan),
+        max_omega_step_law=np.zeros(n_runs),
         clamped_steps=np.zeros(n_runs, dtype=np.int64),
         limit_steps=np.zeros(n_runs, dtype=np.int64),
         start_pose_law=np.full((3, n_runs), np.nan),
@@ -491,6 +502,7 @@ def _record(p, consts, state, rec, k, measured, law: LawStep, cmd: Command, *, p
     abs_omega = np.abs(cmd.omega_radps)
     _record_circles(p, consts, state, rec, k)
     _record_errors(p, consts, state, rec, measured, law.out.error_abs2, abs_omega, prealigning)
+    _record_effort(state, rec, cmd.omega_radps, abs_omega, prealigning)
     wheel = np.abs(cmd.v_left_mps)
     np.maximum(wheel, np.abs(cmd.v_right_mps), out=wheel)
     np.maximum(rec.max_wheel_mps, wheel, out=rec.max_wheel_mps)
@@ -499,6 +511,17 @@ def _record(p, consts, state, rec, k, measured, law: LawStep, cmd: Command, *, p
     rec.clamped_steps += cmd.clamped
     np.maximum(rec.max_omega, abs_omega, out=rec.max_omega)
     np.maximum(rec.max_turn_radps, np.abs(cmd.turn_radps), out=rec.max_turn_radps)
+
+
+def _record_effort(state, rec: Records, omega, abs_omega, prealigning: bool) -> None:
+    """The turning effort on law steps: the sum of |omega| and the largest step-to-step change."""
+    on = state.law_on if prealigning else True
+    step = np.abs(omega - rec.last_omega_law)
+    rec.max_omega_step_law = np.where(
+        on & np.isfinite(step), np.fmax(rec.max_omega_step_law, step), rec.max_omega_step_law
+    )
+    rec.sum_abs_omega_law = np.where(on, rec.sum_abs_omega_law + abs_omega, rec.sum_abs_omega_law)
+    rec.last_omega_law = np.where(on, omega, rec.last_omega_law)
 
 
 def _record_circles(p: KernelParams, consts: Constants, state: LoopState, rec: Records, k: int) -> None:
@@ -556,6 +579,6 @@ def _result(p: KernelParams, state: LoopState, rec: Records) -> ChunkResult:
     return ChunkResult(
         min_margin, rec.last_outside1 - 1, rec.max_final_error_m, max_e, max_e_meas, rec.clamped_steps,
         rec.limit_steps, rec.max_wheel_mps, rec.max_omega, rec.max_omega_law, rec.max_turn_radps,
-        state.prealign_steps, state.law_start_step, rec.start_pose_law, np.sqrt(rec.max_dist2), failed,
-        rec.thm6, tau, 0.0,
+        rec.sum_abs_omega_law, rec.max_omega_step_law, state.prealign_steps, state.law_start_step,
+        rec.start_pose_law, np.sqrt(rec.max_dist2), failed, rec.thm6, tau, 0.0,
     )  # fmt: skip
