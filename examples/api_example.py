@@ -1,4 +1,4 @@
-"""The Python API in ten lines: load, check, run, read the log (README "Python API")."""
+"""The Python API in ten lines: load, check, run, read the log (docs/python-api.md)."""
 
 import geofence_mujoco as gm
 

@@ -1,4 +1,4 @@
-"""A random policy with and without the Möbius shield (README "Gymnasium environment")."""
+"""A random policy with and without the Möbius shield (docs/gym.md)."""
 
 import gymnasium as gym
 

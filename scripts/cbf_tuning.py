@@ -10,7 +10,7 @@ each start turned :data:`WINDOW_EDGE_SHARE` of the way from the barrier's best h
 edge of its feasible window, and writes per setting the containment, the closest approach to
 the fence, the residual orbit error, the filter's active share and its conflict steps.
 
-The rule (README "The CBF-QP comparison law"): among the settings that keep every run inside
+The rule (docs/cbf.md): among the settings that keep every run inside
 with no conflict step, the smallest mean residual orbit error; ties to the smaller active share.
 
     python scripts/cbf_tuning.py reports/cbf_tuning.json [--duration 20]

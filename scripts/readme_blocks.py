@@ -240,6 +240,59 @@ def _paired(report: str, sweep: str, keys: tuple[str, ...]) -> str:
     )
 
 
+HEADLINE = (
+    # (row, results of, rows where, what the starts are)
+    ("Möbius law + robust layer, Khepera IV", MARGIN, {"law": "robust"}, "paper-feasible"),
+    ("the paper's law as printed, same starts", MARGIN, {"law": "paper"}, "paper-feasible"),
+    ("Möbius law + robust layer, e-puck", MARGIN_PRESETS["epuck"], {}, "paper-feasible"),
+    (
+        "Möbius law + robust layer, TurtleBot3 Burger",
+        MARGIN_PRESETS["turtlebot3_burger"],
+        {},
+        "paper-feasible",
+    ),
+    *(
+        (f"{label}, 3 geometries", f"sweeps/results/compare_cbf_{starts}/report.json", {"law": law}, starts)
+        for starts in ("feasible", "uniform")
+        for law, label in (
+            ("mobius_robust", "Möbius + robust layer"),
+            ("mobius_paper", "Möbius, paper's law"),
+            ("cbf_robust", "CBF-QP + robust parts"),
+            ("cbf_bare", "CBF-QP alone"),
+        )
+    ),
+)
+"""The README's headline table: physics backend, 2 mm / 0.5 deg noise, every row from a sweep."""
+
+
+def headline() -> str:
+    """One line per law and robot: starts, accepted, breaches, residual (from the sweeps' rows)."""
+    import pyarrow.parquet as pq
+
+    rows = []
+    for label, report, where, starts in HEADLINE:
+        file = REPO / Path(report).with_name("results.parquet")
+        if not file.exists():
+            continue
+        table = [r for r in pq.read_table(file).to_pylist() if all(r[k] == v for k, v in where.items())]
+        ran = [r for r in table if r["outcome"] in ("contained", "breach")]
+        residual = sorted(r["final_orbit_error_m"] for r in ran)
+        p95 = f"{100 * residual[min(len(residual) - 1, int(0.95 * len(residual)))]:.2f}" if residual else "-"
+        accepted = len(table) - sum(r["outcome"] == "infeasible" for r in table)
+        rows.append(
+            (
+                label,
+                f"{len(table)} {starts}",
+                f"{accepted} ({100 * accepted / len(table):.1f} %)",
+                str(sum(r["outcome"] == "breach" for r in table)),
+                p95,
+                f"`{Path(report).parent.name}`",
+            )
+        )
+    header = ("law, robot", "starts", "accepted", "breaches", "residual p95 [cm]", "sweep")
+    return _table(header, rows)
+
+
 def margin_edge() -> str:
     """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
@@ -654,6 +707,7 @@ BLOCKS = {
     "margin-evidence": margin_evidence,
     "margin-paired": margin_paired,
     "margin-edge": margin_edge,
+    "headline": headline,
     "yaml-reference": yaml_reference,
     "summary-keys": summary_keys,
     "check-keys": check_keys,
@@ -676,7 +730,7 @@ BLOCKS = {
 }
 """Every block by name, with the function that makes its body."""
 
-README_BLOCKS = tuple(name for name in BLOCKS if name not in ("cli-reference", "timings"))
+README_BLOCKS = ("api-example", "gym-example", "headline", "provenance")
 """The blocks README.md must hold (the documentation pages may hold any of :data:`BLOCKS`)."""
 
 MARKER = re.compile(r"<!-- begin:(?P<name>[a-z0-9-]+) -->")

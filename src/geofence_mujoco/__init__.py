@@ -4,7 +4,7 @@ The maths (:mod:`geometry`, :mod:`control`, :mod:`feasibility`, :mod:`bounds`,
 :mod:`wheels`, :mod:`sensing`, :mod:`kinematic`, :mod:`robust`) imports numpy only; MuJoCo,
 dm_control, rendering and the CLI sit on top of it.
 
-The public API (README "Python API")::
+The public API (docs/python-api.md)::
 
     import geofence_mujoco as gm
     result = gm.run(gm.load_scenario("scenarios/khepera_experiment.yaml"))

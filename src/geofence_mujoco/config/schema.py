@@ -1,7 +1,7 @@
 """Scenario YAML, version 1: the schema, one frozen :class:`Section` per YAML section.
 
 Units are SI, angles are degrees in the file. Every number has a range with a finite
-maximum (README "Safety of your files and input limits").
+maximum (docs/safety.md).
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ def robust_parts(scenario: Scenario) -> dict[str, bool]:
     :attr:`~geofence_mujoco.robots.plant_facts.PlantFacts.slip_time_s`). The ideal unicycle has none;
     there the estimator only fitted transients, and with the kinematic gain cap (40 1/s at
     100 Hz) its estimate made a start at 0.96 delta' chatter to |E| = 1.012 delta_T (0.92 with
-    the estimator off; README "The robust layer").
+    the estimator off; docs/containment.md).
     """
     spec = scenario.controller.robust
     enabled = spec.enabled and scenario.controller.law == "mobius"

@@ -1,7 +1,7 @@
 """The robust layer: the Möbius law made to keep its promise in a sampled, slipping, lagging loop.
 
 Pure numpy. The paper proves |E| < delta_T for the continuous-time ideal unicycle. The
-physical loop differs from it in measured ways (README, "Containment in the physical loop"):
+physical loop differs from it in measured ways (docs/containment.md):
 the tyres slip sideways in proportion to the turn rate (course = heading + tau_slip x omega),
 the turn rate answers a command with a lightly damped lag, the drive cannot turn while it
 accelerates at its torque limit, the command is held for a control period, and the pose is
@@ -185,7 +185,7 @@ def sampled_margin(
     gain_per_s: float,
     speed_change_per_s: float = 0.0,
 ) -> MarginTerms:
-    """Delta of delta' = delta_T - Delta (see the module docstring and README "The margin").
+    """Delta of delta' = delta_T - Delta (see the module docstring and docs/containment.md).
 
     Args:
         law: the law whose barrier is tightened (its geometry, speed and direction).

@@ -37,7 +37,7 @@ measured 0.97 rad/s after 20 ms (95 % first reached at 20 ms), then a damped ove
 
 KHEPERA_MAX_HEADING_GAIN_PER_S = 1.5
 """Heading-loop gain the model follows calmly [1/s], measured on the experiment geometry
-(120 s runs, README "Containment in the physical loop"): without noise the loop starts to
+(120 s runs, docs/containment.md): without noise the loop starts to
 limit-cycle between 6 and 8 1/s; with 2 mm / 0.5 deg motion-capture noise the residual orbit
 error exceeds 1 cm from 2 1/s at v = 0.7 m/s (4.5 cm) and from 3 1/s at 0.5 m/s (5.0 cm),
 and stays under 1 cm at 1.5 1/s for both."""

@@ -127,7 +127,7 @@ QUALITY = {
     "high": RenderQuality(offsamples=4, shadows=True, shadowsize=4096, reflection=True, skybox=True),
 }
 """``fast``: what llvmpipe renders quickly (on Mesa's CPU renderer shadows and multisampling
-dominate a frame's cost; README "Video"). ``high``: 4x multisampling (smooth edges) and
+dominate a frame's cost; docs/video.md). ``high``: 4x multisampling (smooth edges) and
 shadow mapping for lights that cast shadows; several times slower on a CPU. The arena's one
 light, straight down, casts none: forcing it to gave a washed-out floor and shadow acne on the
 thin trail."""
