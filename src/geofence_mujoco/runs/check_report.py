@@ -264,8 +264,7 @@ def cbf_lines(cbf: dict[str, Any]) -> list[str]:
         else "NO: omega_max < v / rho, the constraint can conflict with the wheels' bound"
     )
     lines = [
-        "law                CBF-QP (turning-circle barrier, vector-field nominal; README "
-        '"The CBF-QP comparison law")',
+        "law                CBF-QP (turning-circle barrier, vector-field nominal; docs/cbf.md)",
         f"cbf robust parts   {'on: ' + (', '.join(parts) or 'no part') if cbf['enabled'] else 'off'}",
         f"cbf gains          gamma = {cbf['barrier_gain_per_s']:.4g} 1/s, k_theta = "
         f"{cbf['heading_gain_per_s']:.4g} 1/s (cap {cbf['max_gain_per_s']:.3g} 1/s), rho = "
