@@ -312,7 +312,13 @@ def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
     return "\n".join(lines)
 
 
+DEFAULTS_BY_LOADER = {"name": "the file name"}
+"""Keys the scenario loader fills in when a file leaves them out (``config.loading``)."""
+
+
 def _default(f: dataclasses.Field) -> str:
+    if f.name in DEFAULTS_BY_LOADER:
+        return DEFAULTS_BY_LOADER[f.name]
     if f.default is not dataclasses.MISSING:
         value = f.default
     elif f.default_factory is not dataclasses.MISSING:
