@@ -293,6 +293,69 @@ def headline() -> str:
     return _table(header, rows)
 
 
+CBF_LAWS = (
+    ("mobius_robust", "Möbius + robust layer"),
+    ("mobius_paper", "Möbius, paper's law"),
+    ("cbf_robust", "CBF-QP + robust parts"),
+    ("cbf_bare", "CBF-QP alone"),
+)
+"""The rows of the CBF comparison (``sweeps/compare_cbf_*.yaml`` grid level ``law``)."""
+
+
+def cbf_comparison() -> str:
+    """Per start set, law and geometry: the comparison figures the CBF issue asks for."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    def q(values, share):
+        return float(np.quantile(values, share)) if len(values) else float("nan")
+
+    header = (
+        "starts", "geometry", "law", "accepted", "breaches", "worst margin [m]", "residual p50 / p95 [cm]",
+        "median conv. [s]", "saturated", "mean \\|omega\\| [rad/s]", "worst \\|omega_dot\\| [rad/s^2]",
+        "filter active", "conflict steps",
+    )  # fmt: skip
+    rows = []
+    for starts in ("feasible", "uniform"):
+        file = REPO / "sweeps" / "results" / f"compare_cbf_{starts}" / "results.parquet"
+        if not file.exists():
+            continue
+        table = pq.read_table(file).to_pylist()
+        for geometry in ("experiment", "general", "small_fence", None):
+            for law, label in CBF_LAWS:
+                sel = [r for r in table if r["law"] == law and geometry in (None, r["geometry"])]
+                ran = [r for r in sel if r["outcome"] in ("contained", "breach")]
+                if not sel:
+                    continue
+                residual = [100 * r["final_orbit_error_m"] for r in ran]
+                conv = [r["convergence_time_s"] for r in ran if r["convergence_time_s"] is not None]
+                cbf = law.startswith("cbf")
+                active = [
+                    r["cbf_active_fraction"] for r in ran if cbf and r.get("cbf_active_fraction") is not None
+                ]
+                conflicts = sum(r.get("cbf_conflict_steps") or 0 for r in ran) if cbf else None
+                rows.append(
+                    (
+                        "paper-feasible" if starts == "feasible" else "uniform",
+                        geometry or "all three",
+                        label,
+                        f"{len(ran)} / {len(sel)}",
+                        str(sum(r["outcome"] == "breach" for r in ran)),
+                        f"{min(r['min_fence_margin_m'] for r in ran):+.4f}" if ran else "-",
+                        f"{q(residual, 0.5):.2f} / {q(residual, 0.95):.2f}" if ran else "-",
+                        f"{q(conv, 0.5):.1f}" if conv else "-",
+                        f"{100 * float(np.mean([r['saturated_fraction'] for r in ran])):.1f} %"
+                        if ran
+                        else "-",
+                        f"{float(np.mean([r['mean_abs_omega_cmd_radps'] for r in ran])):.3f}" if ran else "-",
+                        f"{max(r['max_abs_omega_rate_radps2'] for r in ran):.1f}" if ran else "-",
+                        f"{100 * float(np.mean(active)):.1f} %" if active else "-",
+                        "-" if conflicts is None else str(conflicts),
+                    )
+                )
+    return _table(header, rows)
+
+
 def margin_edge() -> str:
     """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
@@ -714,6 +777,7 @@ BLOCKS = {
     "margin-paired": margin_paired,
     "margin-edge": margin_edge,
     "headline": headline,
+    "cbf-comparison": cbf_comparison,
     "yaml-reference": yaml_reference,
     "summary-keys": summary_keys,
     "check-keys": check_keys,
