@@ -356,6 +356,33 @@ def cbf_comparison() -> str:
     return _table(header, rows)
 
 
+def cbf_tuning() -> str:
+    """The CBF law's tuning sweep, one line per setting (``reports/cbf_tuning.json``)."""
+    r = json.loads((REPO / "reports" / "cbf_tuning.json").read_text())
+    rows = []
+    for setting in r["settings"]:
+        runs = setting["runs"]
+        ran = [x for x in runs if x["feasible"]]
+        chosen = all(setting[k] == v for k, v in r["chosen"].items())
+        rows.append(
+            (
+                f"{setting['barrier_gain_per_s']:g}" + (" (chosen)" if chosen else ""),
+                f"{setting['turn_radius_slack']:g} ({setting['turn_radius_m']:.3f} m)",
+                f"{sum(x['contained'] for x in ran)} / {len(ran)}",
+                f"{100 * sum(x['final_orbit_error_m'] for x in ran) / len(ran):.2f}",
+                f"{100 * sum(x['cbf_active_fraction'] for x in ran) / len(ran):.1f} %",
+                str(sum(x["cbf_conflict_steps"] for x in ran)),
+                f"{min(x['min_fence_margin_m'] for x in ran):+.3f}",
+                f"{min(x['cbf_min_h_m2'] for x in ran):.3f}",
+            )
+        )
+    header = (
+        "gamma [1/s]", "rho slack (rho)", "inside", "mean residual [cm]", "filter active", "conflict steps",
+        "closest to the fence [m]", "min h_c [m^2]",
+    )  # fmt: skip
+    return f"Rule: {r['rule']}.\n\n" + _table(header, rows)
+
+
 def margin_edge() -> str:
     """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
@@ -672,6 +699,9 @@ REPORTS = (
     MARGIN,
     *MARGIN_PRESETS.values(),
     EDGE,
+    "reports/cbf_tuning.json",
+    "sweeps/results/compare_cbf_feasible/report.json",
+    "sweeps/results/compare_cbf_uniform/report.json",
 )
 """The committed reports whose numbers the README quotes."""
 
@@ -778,6 +808,7 @@ BLOCKS = {
     "margin-edge": margin_edge,
     "headline": headline,
     "cbf-comparison": cbf_comparison,
+    "cbf-tuning": cbf_tuning,
     "yaml-reference": yaml_reference,
     "summary-keys": summary_keys,
     "check-keys": check_keys,
