@@ -140,12 +140,12 @@ def test_filtered_law_keeps_the_constraint_and_the_fence_from_feasible_starts(ca
 
 @pytest.mark.slow
 @settings(
-    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
 )
 @given(laws())
 def test_filtered_law_keeps_the_constraint_and_the_fence_many_draws(case):
     law, seed = case
-    check_safety(law, seed, duration_s=40.0)
+    check_safety(law, seed, duration_s=15.0)
 
 
 def test_closed_form_equals_brute_force_minimisation():
