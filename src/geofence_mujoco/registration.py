@@ -7,7 +7,9 @@ GYM_ENV_ID = "geofence_mujoco/GeofenceKhepera-v0"
 
 
 def register_gym_env() -> None:
-    """Register :data:`GYM_ENV_ID` with a string entry point (the env module is not imported).
+    """Register :data:`GYM_ENV_ID` with string entry points (the env modules are not imported):
+    ``GeofenceEnv`` for ``gymnasium.make`` and ``GeofenceVectorEnv`` (N environments on one
+    physics batch) for ``gymnasium.make_vec``.
 
     No ``max_episode_steps``: the environment truncates at its scenario's duration, which a
     fixed cap here would override (``gymnasium.make(..., max_episode_steps=N)`` still adds one).
@@ -17,4 +19,8 @@ def register_gym_env() -> None:
     except ImportError:
         return
     if GYM_ENV_ID not in registry:
-        register(id=GYM_ENV_ID, entry_point="geofence_mujoco.envs:GeofenceEnv")
+        register(
+            id=GYM_ENV_ID,
+            entry_point="geofence_mujoco.envs:GeofenceEnv",
+            vector_entry_point="geofence_mujoco.envs:GeofenceVectorEnv",
+        )

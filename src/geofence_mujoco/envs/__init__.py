@@ -1,7 +1,7 @@
 """The geofence as a Gymnasium environment, the Möbius shield, and policies.
 
-``import geofence_mujoco`` registers :data:`ENV_ID` (string entry point; this package is
-only imported by ``gymnasium.make``).
+``import geofence_mujoco`` registers :data:`ENV_ID` (string entry points; this package is
+only imported by ``gymnasium.make`` and ``gymnasium.make_vec``).
 """
 
 from geofence_mujoco.envs.geofence_env import OBSERVATION_NAMES, GeofenceEnv
@@ -14,6 +14,8 @@ from geofence_mujoco.envs.policies import (
     TowardFencePolicy,
 )
 from geofence_mujoco.envs.shield import GeofenceShield
+from geofence_mujoco.envs.vector_env import GeofenceVectorEnv
+from geofence_mujoco.envs.vector_shield import GeofenceVectorShield
 from geofence_mujoco.registration import GYM_ENV_ID
 
 ENV_ID = GYM_ENV_ID
@@ -25,6 +27,8 @@ __all__ = [
     "POLICIES",
     "GeofenceEnv",
     "GeofenceShield",
+    "GeofenceVectorEnv",
+    "GeofenceVectorShield",
     "MobiusPolicy",
     "RandomPolicy",
     "SpinPolicy",

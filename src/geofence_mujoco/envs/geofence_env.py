@@ -339,7 +339,26 @@ class GeofenceEnv(gym.Env):
         """
         self.check_steppable()
         command = self.command_for(action)
-        self._send(command)
+        self.record_sent(command)
+        self._plant.apply(command)
+        self._plant.advance(self.dt_s)
+        return self.finish_step(command)
+
+    def record_sent(self, command: WheelCommand) -> None:
+        """Note ``command`` as the one held over the coming control period and tell the
+        controller (the first half of ``step``; the plant is not moved here)."""
+        self._twist = self.twist_of(command)
+        self._sent_twists.append(self._twist)
+        if self._controller is not None:
+            self._controller.sent(command)
+        self._last_command = command
+
+    def finish_step(self, command: WheelCommand):
+        """The step's result once the plant has held ``command`` for one control period: the
+        measurement, observation, reward, termination, truncation and ``info`` (the second
+        half of ``step``; :class:`~geofence_mujoco.envs.GeofenceVectorEnv` moves the plants of
+        all its environments in between)."""
+        self._steps += 1
         pose = self._plant.pose()
         self._trail.append(pose[:2])
         self._measure(pose)
@@ -352,16 +371,16 @@ class GeofenceEnv(gym.Env):
         reward = -abs(float(obs[4])) - TURN_PENALTY * (omega / self.omega_max_radps) ** 2
         return obs, reward, terminated, truncated, info
 
-    def _send(self, command: WheelCommand) -> None:
-        """Apply ``command`` for one control period and tell the controller what was sent."""
-        self._twist = self.twist_of(command)
-        self._sent_twists.append(self._twist)
-        if self._controller is not None:
-            self._controller.sent(command)
-        self._last_command = command
-        self._plant.apply(command)
-        self._plant.advance(self.dt_s)
-        self._steps += 1
+    @property
+    def plant(self):
+        """The plant of the current episode (None before the first ``reset``)."""
+        return self._plant
+
+    def use_plant(self, plant) -> None:
+        """Go on with ``plant`` in place of the episode's plant: one in the same state, such as
+        :class:`~geofence_mujoco.envs.GeofenceVectorEnv`'s view of its batch row (it needs
+        ``pose()`` and ``wheel_speeds()``)."""
+        self._plant = plant
 
     def _measure(self, pose: tuple[float, float, float]) -> None:
         """Measure the true ``pose`` of this step and evaluate the tracked controller on it."""

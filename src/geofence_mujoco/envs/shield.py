@@ -110,10 +110,14 @@ class GeofenceShield(gym.Wrapper):
     def reset(self, **kwargs):
         """Reset the environment; the shield starts disengaged."""
         obs, info = self.env.reset(**kwargs)
-        self.active = False
-        self.nonfinite_actions = 0
+        self.restart()
         info.update(shield_active=False, nonfinite_action=False, nonfinite_actions=0)
         return obs, info
+
+    def restart(self) -> None:
+        """Forget the episode: disengaged, no non-finite proposals counted (a reset)."""
+        self.active = False
+        self.nonfinite_actions = 0
 
     def _same_command(self, action, law) -> bool:
         """Whether ``action`` sends (nearly) the controller's command ``law``."""
@@ -153,6 +157,23 @@ class GeofenceShield(gym.Wrapper):
         Raises:
             gymnasium.error.ResetNeeded: before ``reset`` or after the episode ended.
         """
+        sent, replaced, nonfinite = self.choose(action)
+        obs, reward, terminated, truncated, info = self.env.step(sent)
+        info.update(
+            shield_active=replaced, nonfinite_action=nonfinite, nonfinite_actions=self.nonfinite_actions
+        )
+        return obs, reward, terminated, truncated, info
+
+    def choose(self, action):
+        """The shield's decision for the proposal ``action`` at the current measurement: (the
+        action to send, whether it is the controller's, whether the proposal was not finite).
+        Updates the hysteresis state and the non-finite count as ``step`` does (``step`` is
+        this, then the environment's step; :class:`~geofence_mujoco.envs.GeofenceVectorShield`
+        calls it per environment).
+
+        Raises:
+            gymnasium.error.ResetNeeded: before ``reset`` or after the episode ended.
+        """
         base = self.env.unwrapped
         base.check_steppable()
         law = base.law_action()
@@ -162,11 +183,7 @@ class GeofenceShield(gym.Wrapper):
         else:
             self.active = self._engages(action, law)
         replaced = nonfinite or self.active
-        obs, reward, terminated, truncated, info = self.env.step(law if replaced else action)
-        info.update(
-            shield_active=replaced, nonfinite_action=nonfinite, nonfinite_actions=self.nonfinite_actions
-        )
-        return obs, reward, terminated, truncated, info
+        return (law if replaced else action), replaced, nonfinite
 
     def _engages(self, action, law) -> bool:
         """Whether the shield substitutes ``law`` for the finite proposal ``action``."""

@@ -19,6 +19,7 @@ plant, which gives the message and the partial log.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -33,6 +34,9 @@ BATCH_THREADS = 1
 
 KINEMATICS_STAGE = mujoco.mjtStage.mjSTAGE_POS
 """The forward stages computed after each control period: positions (site poses, body frames)."""
+
+STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The part of an ``MjData`` a batch row holds: everything a step integrates from."""
 
 
 class BatchPhysicsPlant:
@@ -56,11 +60,9 @@ class BatchPhysicsPlant:
         self.model = plants[0].model
         self.n_runs = len(plants)
         self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread)
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        row = np.empty(mujoco.mj_stateSize(self.model, spec))
+        self._row = np.empty(mujoco.mj_stateSize(self.model, STATE_SPEC))
         for i, plant in enumerate(plants):
-            mujoco.mj_getState(self.model, plant.data, row, spec)
-            self.batch.state[i] = row
+            self._copy_state(i, plant)
         self._start = np.array([plant.pose() for plant in plants]).T.copy()
         self._ix = plants[0].indices
         dims = first.robot.dimensions
@@ -68,7 +70,9 @@ class BatchPhysicsPlant:
         self._separation_m = dims.wheel_separation_m
         self._lift_limit_m = WHEEL_LIFT_SHARE * self._radius_m
         self._substeps = substeps(first)
-        self._turn_at_first_command = first.physics.start_at_speed
+        self._start_at_speed = first.physics.start_at_speed
+        self._turn_pending = np.full(self.n_runs, self._start_at_speed)
+        """Runs whose next command is their first (taken as the turn they were making)."""
         b = self.batch
         self._qvel, self._ctrl = b.bind("qvel"), b.bind("ctrl")
         self._site_xpos, self._site_xmat = b.bind("site_xpos"), b.bind("site_xmat")
@@ -94,23 +98,33 @@ class BatchPhysicsPlant:
         ix, qvel = self._ix, self._qvel
         return qvel[:, ix.left_wheel_dof] * self._radius_m, qvel[:, ix.right_wheel_dof] * self._radius_m
 
-    def apply(self, v_left_mps: np.ndarray, v_right_mps: np.ndarray) -> None:
+    def apply(self, v_left_mps: np.ndarray, v_right_mps: np.ndarray, runs: np.ndarray | None = None) -> None:
         """Set the velocity actuators' targets [rad/s] (``PhysicsPlant.apply``, the turn at
-        the first command included)."""
-        ix, ctrl = self._ix, self._ctrl
-        ctrl[:, ix.left_actuator] = v_left_mps / self._radius_m
-        ctrl[:, ix.right_actuator] = v_right_mps / self._radius_m
-        if self._turn_at_first_command:
-            self._turn_at_first_command = False
-            qvel = self._qvel
-            qvel[:, ix.root_dof + 5] = (v_right_mps - v_left_mps) / self._separation_m
-            qvel[:, ix.left_wheel_dof] = ctrl[:, ix.left_actuator]
-            qvel[:, ix.right_wheel_dof] = ctrl[:, ix.right_actuator]
+        the first command included) of ``runs`` (a boolean mask; None: all runs).
 
-    def advance(self) -> np.ndarray:
-        """Step the runs still healthy by one control period; return the runs that failed in it."""
+        The wheel speeds are per run (arrays of ``n_runs``, or numbers for all); the runs
+        outside ``runs`` keep their targets and their pending first command.
+        """
+        ix, ctrl = self._ix, self._ctrl
+        shape = (self.n_runs,)
+        v_left_mps = np.broadcast_to(np.asarray(v_left_mps, dtype=float), shape)
+        v_right_mps = np.broadcast_to(np.asarray(v_right_mps, dtype=float), shape)
+        runs = np.ones(shape, dtype=bool) if runs is None else np.asarray(runs, dtype=bool)
+        ctrl[runs, ix.left_actuator] = v_left_mps[runs] / self._radius_m
+        ctrl[runs, ix.right_actuator] = v_right_mps[runs] / self._radius_m
+        turn = runs & self._turn_pending
+        if turn.any():
+            self._turn_pending &= ~runs
+            qvel = self._qvel
+            qvel[turn, ix.root_dof + 5] = (v_right_mps[turn] - v_left_mps[turn]) / self._separation_m
+            qvel[turn, ix.left_wheel_dof] = ctrl[turn, ix.left_actuator]
+            qvel[turn, ix.right_wheel_dof] = ctrl[turn, ix.right_actuator]
+
+    def advance(self, runs: np.ndarray | None = None) -> np.ndarray:
+        """Step the healthy ``runs`` (a boolean mask; None: all runs) by one control period;
+        return the runs that failed in it."""
         before = self.failed.copy()
-        alive = ~self.failed
+        alive = ~self.failed if runs is None else ~self.failed & np.asarray(runs, dtype=bool)
         if alive.any():
             try:
                 self.batch.step(alive, nstep=self._substeps, stage=KINEMATICS_STAGE)
@@ -118,6 +132,42 @@ class BatchPhysicsPlant:
                 self.failed[err.ids] = True
         self._check_health(alive)
         return self.failed & ~before
+
+    def restart_run(self, run: int, plant: PhysicsPlant) -> None:
+        """Start run ``run`` again from ``plant``'s state (a fresh scalar plant of a scenario
+        this batch accepts, at its new start), leaving the other runs as they are.
+
+        The row gets the scalar plant's integration state, as at construction, so the run
+        follows that plant's path bit for bit; its failure flags are cleared and its first
+        command is again taken as the turn it was making (``physics.start_at_speed``).
+
+        Raises:
+            ValueError: ``plant`` is not of this batch's model.
+        """
+        if plant.model is not self.model:
+            raise ValueError("a run restarts from a plant of the batch's compiled model")
+        self._copy_state(run, plant)
+        self._start[:, run] = plant.pose()
+        self.failed[run] = self.warned[run] = False
+        self._turn_pending[run] = self._start_at_speed
+
+    def run_pose(self, run: int) -> tuple[float, float, float]:
+        """(x, y, heading) of one run's pose site, as ``PhysicsPlant.pose`` computes it [m, m, rad].
+
+        Valid after the run's first step (before it, the row's outputs are not computed)."""
+        site = self._ix.pose_site
+        pos, rot = self._site_xpos[run, site], self._site_xmat[run, site]
+        return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+
+    def run_wheel_speeds(self, run: int) -> tuple[float, float]:
+        """One run's wheel surface speeds [m/s], as ``PhysicsPlant.wheel_speeds`` computes them."""
+        ix, row, radius = self._ix, self._qvel[run], self._radius_m
+        return float(row[ix.left_wheel_dof]) * radius, float(row[ix.right_wheel_dof]) * radius
+
+    def _copy_state(self, run: int, plant: PhysicsPlant) -> None:
+        """Put ``plant``'s integration state into row ``run`` of the batch."""
+        mujoco.mj_getState(self.model, plant.data, self._row, STATE_SPEC)
+        self.batch.state[run] = self._row
 
     def _check_health(self, alive: np.ndarray) -> None:
         """Mark the stepped runs that MuJoCo warned about, that tipped over or lifted a wheel."""
