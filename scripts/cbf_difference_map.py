@@ -90,7 +90,7 @@ def draw(starts: str) -> Path:
     fig.tight_layout()
     out = REPO / "docs" / "assets" / f"cbf_difference_{starts}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    fig.savefig(out, bbox_inches="tight")
     plt.close(fig)
     return out
 

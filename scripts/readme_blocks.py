@@ -252,7 +252,12 @@ HEADLINE = (
         "paper-feasible",
     ),
     *(
-        (f"{label}, 3 geometries", f"sweeps/results/compare_cbf_{starts}/report.json", {"law": law}, starts)
+        (
+            f"{label}, 3 geometries",
+            f"sweeps/results/compare_cbf_{starts}/report.json",
+            {"law": law},
+            {"feasible": "paper-feasible"}.get(starts, starts),
+        )
         for starts in ("feasible", "uniform")
         for law, label in (
             ("mobius_robust", "Möbius + robust layer"),
