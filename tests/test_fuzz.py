@@ -59,13 +59,14 @@ def snapshot(root: Path) -> dict[str, str]:
 
 
 def assert_contract(code: int, err: str) -> None:
-    """Exit code in {0, 1, 2, 3}, no traceback, at most one bounded stderr line, no bug."""
+    """Exit code in {0, 1, 2, 3}, no traceback, at most one bounded stderr line besides
+    ``check``'s warnings (each one line, ``warning: ...``), no bug."""
     assert code in ALLOWED_CODES, (code, err)
     assert "Traceback" not in err, err
     assert "error: unexpected" not in err, err  # exit 3 for a caught bug is still a bug
     lines = err.strip().splitlines()
-    assert len(lines) <= 1, err
     assert all(len(line) <= MAX_MESSAGE_CHARS for line in lines), err
+    assert len([line for line in lines if not line.startswith("warning: ")]) <= 1, err
 
 
 def drive(argv: list, root: Path, out: Path, capsys) -> tuple[int, str, str]:

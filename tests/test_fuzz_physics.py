@@ -62,6 +62,7 @@ def test_falling_robot_ends_the_run_with_exit_3(tmp_path, capsys):
     overrides = [
         "robot.speed=5", "robot.wheel_speed_limit=100", "physics.timestep=0.01",
         "robot.wheel_radius=0.001", "robot.mass=1000", "duration=1.5",
+        "controller.robust.sampled_margin=false",  # 5 m/s on this drive leaves no sampled-data barrier
     ]  # fmt: skip
     sets = [arg for item in overrides for arg in ("--set", item)]
     code = main(["run", str(KHEPERA), *sets, "--no-video", "--no-progress", "--out", str(tmp_path / "r")])

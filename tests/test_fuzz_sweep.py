@@ -366,7 +366,7 @@ def test_a_base_that_is_a_folder_is_named_as_a_folder(tmp_path, capsys):
 
 
 def test_check_refuses_an_executor_the_sweep_would_refuse(capsys):
-    argv = [str(REPO / "sweeps" / "containment.yaml"), "--set", "samples=1", "--executor", "batch"]
+    argv = [str(REPO / "sweeps" / "evidence.yaml"), "--set", "samples=1", "--executor", "batch"]
     assert command.main([*argv, "--check"]) == 2
     err = capsys.readouterr().err
-    assert "--executor" in err and "physics" in err
+    assert "--executor" in err and "baseline" in err

@@ -55,8 +55,7 @@ def compare(args: argparse.Namespace) -> int:
         first, second, out_dir, video=not args.no_video, video_path=args.video, progress=args.progress
     )
     report = comparison.report
-    for scenario in (first, second):
-        print_warnings(scenario)
+    print_warnings(first, second)
     for label, figures in report["variants"].items():
         verdict = "stayed inside" if figures["contained"] else "LEFT THE FENCE"
         print(

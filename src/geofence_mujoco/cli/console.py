@@ -21,10 +21,11 @@ def announce(scenario: Scenario, *, video: bool) -> None:
         print(f"note: {scenario.name} will need {estimate.describe()}", file=sys.stderr)
 
 
-def print_warnings(scenario: Scenario) -> None:
-    """``check``'s warnings about a scenario that ran (stderr, after the run: a run refused for
-    its input prints one line only)."""
-    for warning in run_warnings(scenario):
+def print_warnings(*scenarios: Scenario) -> None:
+    """``check``'s warnings about the scenarios that ran, each distinct one once (stderr, after
+    the run: a run refused for its input prints one line only)."""
+    warnings = dict.fromkeys(w for scenario in scenarios for w in run_warnings(scenario))
+    for warning in warnings:
         print(one_line(f"warning: {warning}"), file=sys.stderr)
 
 
