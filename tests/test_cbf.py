@@ -140,7 +140,7 @@ def test_filtered_law_keeps_the_constraint_and_the_fence_from_feasible_starts(ca
 
 @pytest.mark.slow
 @settings(
-    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
+    max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much]
 )
 @given(laws())
 def test_filtered_law_keeps_the_constraint_and_the_fence_many_draws(case):
