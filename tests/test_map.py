@@ -12,9 +12,9 @@ from geofence_mujoco.cli.app import main as cli_main
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.loop.assembly import build_loop, make_law, robust_setup
-from geofence_mujoco.loop.kinematic import UnicyclePlant
 from geofence_mujoco.runs.output import MARKER_NAME
 from geofence_mujoco.runs.runlog import derive_columns
+from geofence_mujoco.runs.runner import make_plant
 from geofence_mujoco.sweep import containment_map
 
 SMALL = scenario_dict(
@@ -37,8 +37,7 @@ def scalar_contained(scenario, x, y, heading_rad, seed=None) -> bool:
     if seed is not None:
         scenario = replace(scenario, sensors=replace(scenario.sensors, seed=int(seed)))
     law = make_law(scenario, robust_setup(scenario))
-    plant = UnicyclePlant(x, y, heading_rad, scenario.robot.dimensions.wheel_separation_m)
-    loop = build_loop(scenario, plant, law=law, prealign=False).run()
+    loop = build_loop(scenario, make_plant(scenario), law=law, prealign=False).run()
     return bool(np.all(derive_columns(scenario, law, loop)["fence_margin_m"] > 0.0))
 
 
@@ -136,9 +135,34 @@ def test_physics_scenario_maps_its_kinematic_twin_with_a_note(tmp_path, capsys):
     (tmp_path / "p.yaml").write_text(json.dumps(raw), encoding="utf-8")
     out = tmp_path / "out"
     args = ["map", str(tmp_path / "p.yaml"), "--resolution", "4", "--headings", "2", "--out", str(out)]
-    assert cli_main(args) == 0
+    assert cli_main([*args, "--kinematic"]) == 0
     assert "kinematic twin" in capsys.readouterr().err
     assert json.loads((out / "map.json").read_text())["backend"] == "kinematic"
+
+
+def test_a_physics_map_runs_the_mujoco_robot_and_agrees_with_run(tmp_path, capsys):
+    """Without --kinematic a physics scenario is mapped on the MuJoCo robot (batched), and each
+    start's outcome is the one the scalar physics loop of ``run`` gives for it."""
+    raw = scenario_dict(
+        backend="physics",
+        duration=1.5,
+        controller={"rate_hz": 50},
+        robot={"wheel_speed_limit": 0.814, "speed": 0.5},
+    )
+    (tmp_path / "p.yaml").write_text(json.dumps(raw), encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["map", str(tmp_path / "p.yaml"), "--resolution", "4", "--headings", "2", "--out", str(out)]
+    assert cli_main(args) in (0, 1)
+    assert "kinematic twin" not in capsys.readouterr().err
+    assert json.loads((out / "map.json").read_text())["backend"] == "physics"
+    scenario = parse_scenario(raw)
+    plan = containment_map.plan_map(scenario, 4, 2, 1)
+    maps = containment_map.run_map(plan)
+    iy, ix = np.nonzero(plan.inside)
+    for pos in range(len(iy)):
+        for k, heading in enumerate(plan.headings_rad):
+            got = scalar_contained(scenario, plan.x_m[ix[pos]], plan.y_m[iy[pos]], heading)
+            assert bool(maps["contained_runs"][pos, k]) == got, (pos, k)
 
 
 def test_a_folder_the_tool_did_not_create_is_never_written(tmp_path, capsys):

@@ -64,6 +64,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         help=f"start headings per position (default {DEFAULT_HEADINGS})")  # fmt: skip
     parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
                         help="noise seeds per heading: sensors.seed, +1, ... (default 1)")  # fmt: skip
+    parser.add_argument("--kinematic", action="store_true",
+                        help="map a physics scenario on its kinematic twin (the ideal unicycle), "
+                        "not on the MuJoCo robot")  # fmt: skip
     options.add_out(parser, "runs/maps/<name>/", as_path=True)
     options.add_scheduler(parser, "run the chunks in this process")
     options.add_debug(parser)
@@ -81,7 +84,9 @@ def main(argv: Sequence[str]) -> int:
 def map_command(args: argparse.Namespace) -> int:
     """Plan, simulate and write the map of ``args.source``; the exit code of its judged runs."""
     with on_interrupt("nothing was written"):
-        scenario, note = kinematic_twin(load_scenario(args.source, args.overrides))
+        scenario, note = load_scenario(args.source, args.overrides), None
+        if args.kinematic:
+            scenario, note = kinematic_twin(scenario)
         remote = args.scheduler is not None
         plan = plan_map(scenario, args.resolution, args.headings, args.seeds, remote=remote)
         out_dir = check_out_dir(args.out if args.out is not None else MAPS_ROOT / scenario.name)

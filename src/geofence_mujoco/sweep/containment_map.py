@@ -16,9 +16,11 @@ folder (``--out``, default ``runs/maps/<name>/``, written atomically, see
 
 Each run starts at its heading as it is (no pre-alignment, so headings outside the window
 run too) and uses the batch engine (:mod:`geofence_mujoco.sweep.batch`): the loop of ``run`` on the
-ideal unicycle. The map is always kinematic: a physics scenario is mapped on its kinematic
-twin (``backend: kinematic``, everything else kept; its robust layer then resolves for the
-ideal plant), which the command says when it starts. ``--scheduler ADDRESS`` runs the
+scenario's plant, the ideal unicycle or, for a physics scenario, the MuJoCo robot stepped on a
+``mujoco.batch.Batch`` per chunk (:class:`~geofence_mujoco.sweep.batch.physics.PhysicsArcs`,
+chunks of ``batch.PHYSICS_CHUNK_RUNS``). ``--kinematic`` maps a physics scenario on its
+kinematic twin instead (``backend: kinematic``, everything else kept; its robust layer then
+resolves for the ideal plant), which the command says when it starts. ``--scheduler ADDRESS`` runs the
 chunks as Dask tasks. Runs whose commanded turn exceeds ``batch.ALIASED_TURN_RAD`` in one
 hold (the paper's law without a wheel limit, outside its barrier) alias: their paths depend on
 the last bit of the arithmetic, so their outcomes count statistically only;
@@ -138,7 +140,7 @@ def plan_map(
         raise ConfigError(
             "controller.law", scenario.controller.law, "must be 'mobius': a map runs the Möbius law only"
         )
-    batch.check_batchable(scenario)
+    batch.check_batchable(scenario, physics=True)
     shared = batch.law_setup(scenario)
     fence = scenario.geometry.fence
     (cx, cy), radius = fence.center, fence.radius
@@ -185,11 +187,45 @@ def chunk_inputs(plan: MapPlan, start: int, stop: int):
     return batch.loop_shape(plan.scenario), params, plan.seeds[run % k], np.zeros(run.size, dtype=bool)
 
 
+def chunk_runs(plan: MapPlan) -> int:
+    """Runs per chunk: ``batch.CHUNK_RUNS`` on the ideal unicycle, ``batch.PHYSICS_CHUNK_RUNS``
+    on physics (each run holds its own MuJoCo data in the chunk's ``Batch``)."""
+    return batch.PHYSICS_CHUNK_RUNS if plan.scenario.backend == "physics" else batch.CHUNK_RUNS
+
+
+def chunk_plant(plan: MapPlan, start: int, stop: int, params) -> Any:
+    """The kernel's plant of runs ``start`` to ``stop``: None (the ideal unicycle), or on physics
+    a :class:`~geofence_mujoco.sweep.batch.physics.PhysicsArcs` of the runs' scenarios (the
+    start pose and seed of each run put into the map's scenario)."""
+    if plan.scenario.backend != "physics":
+        return None
+    from geofence_mujoco.sweep.batch.physics import PhysicsArcs
+
+    base = plan.scenario
+    starts = params.start
+    runs = []
+    for i, seed in enumerate(plan.seeds[np.arange(start, stop) % plan.seeds.size]):
+        pose = dataclasses.replace(
+            base.robot.start,
+            x=float(starts.x_m[i]),
+            y=float(starts.y_m[i]),
+            heading_deg=math.degrees(float(starts.heading_rad[i])),
+        )
+        runs.append(
+            dataclasses.replace(
+                base,
+                robot=dataclasses.replace(base.robot, start=pose),
+                sensors=dataclasses.replace(base.sensors, seed=int(seed)),
+            )
+        )
+    return PhysicsArcs(runs)
+
+
 def map_chunk(plan: MapPlan, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, int, int]:
     """(contained, convergence time [s] or NaN, failed count, rounding-sensitive count) of runs
     ``start`` to ``stop`` (see :func:`batch.aliased`); the unit of work, also as a Dask task."""
     shape, p, seeds, prealign = chunk_inputs(plan, start, stop)
-    res = batch.run_chunk(shape, p, seeds, prealign)
+    res = batch.run_chunk(shape, p, seeds, prealign, plant=chunk_plant(plan, start, stop, p))
     n, dt = shape.n_steps, shape.dt_s
     last = res.last_outside_step
     conv = np.where(last < 0, 0.0, (last + 1) * dt)
@@ -203,11 +239,14 @@ def estimate_s(plan: MapPlan) -> float:
     warm-up step, so that first-call costs do not count)."""
     if plan.n_runs == 0:
         return 0.0
-    shape, p, seeds, prealign = chunk_inputs(plan, 0, min(batch.CHUNK_RUNS, plan.n_runs))
-    batch.run_chunk(dataclasses.replace(shape, n_steps=1), p, seeds, prealign)
+    stop = min(chunk_runs(plan), plan.n_runs)
+    shape, p, seeds, prealign = chunk_inputs(plan, 0, stop)
+    batch.run_chunk(
+        dataclasses.replace(shape, n_steps=1), p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p)
+    )
     pilot = dataclasses.replace(shape, n_steps=min(PILOT_STEPS, shape.n_steps))
     start = time.perf_counter()
-    batch.run_chunk(pilot, p, seeds, prealign)
+    batch.run_chunk(pilot, p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p))
     per_run_step = (time.perf_counter() - start) / (len(seeds) * pilot.n_steps)
     return per_run_step * plan.n_runs * shape.n_steps
 
@@ -226,7 +265,8 @@ def run_map(plan: MapPlan, *, client=None, on_chunk=None) -> dict[str, Any]:
     contained = np.zeros(n, dtype=bool)
     conv = np.full(n, np.nan)
     failed = sensitive = 0
-    ranges = [(start, min(n, start + batch.CHUNK_RUNS)) for start in range(0, n, batch.CHUNK_RUNS)]
+    size = chunk_runs(plan)
+    ranges = [(start, min(n, start + size)) for start in range(0, n, size)]
     futures = []
     if client is None:
         done = ((r, map_chunk(plan, *r)) for r in ranges)
