@@ -558,6 +558,7 @@ def shield_evidence() -> str:
 MAPS = {
     "paper_example1": "Example 1, the paper's law on the ideal unicycle",
     "khepera_experiment": "the Khepera experiment's kinematic twin, robust layer on",
+    "khepera_experiment_physics": "the Khepera experiment on the MuJoCo robot, robust layer on",
 }
 
 
@@ -698,6 +699,7 @@ REPORTS = (
     "reports/containment_diagnosis.json",
     "reports/maps/paper_example1/map.json",
     "reports/maps/khepera_experiment/map.json",
+    "reports/maps/khepera_experiment_physics/map.json",
     MAIN,
     LONG,
     ROBUST,

@@ -26,12 +26,13 @@ from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.core.wheels import Drive, turn_rate_range_radps
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.cbf_controller import CBF_ROBUST_PARTS, CbfController, CbfSetup, cbf_h_margin
+from geofence_mujoco.loop.cbf_controller import CbfController, CbfSetup, cbf_h_margin
 from geofence_mujoco.loop.closed_loop import ClosedLoop, Plant
 from geofence_mujoco.loop.controller import Controller, LawController
 from geofence_mujoco.loop.prealign import PrealignLaw
 from geofence_mujoco.loop.robust import (
     RAMP_ACCEL_SHARE,
+    ROBUST_PARTS,
     MarginTerms,
     RobustLaw,
     auto_kappa,
@@ -41,16 +42,6 @@ from geofence_mujoco.loop.robust import (
 )
 from geofence_mujoco.loop.sensing import PoseSensor, SensorModel
 from geofence_mujoco.robots.plant_facts import PlantFacts, plant_facts
-
-ROBUST_PARTS = (
-    "gain_cap",
-    "course_compensation",
-    "speed_feedback",
-    "speed_ramp",
-    "latency_compensation",
-    "sampled_margin",
-)
-"""The parts of the robust layer (module ``robust``), as named in the scenario and the summary."""
 
 MIN_ROBUST_SHARE = 0.2
 """The robust barrier delta' must keep at least this share of delta_T [-]."""
@@ -319,7 +310,7 @@ def cbf_setup(scenario: Scenario) -> CbfSetup:
     ctrl, sensors = scenario.controller, scenario.sensors
     spec = ctrl.robust
     enabled = spec.enabled and ctrl.law == "cbf"
-    parts = {name: enabled and getattr(spec, name) for name in CBF_ROBUST_PARTS}
+    parts = {name: enabled and getattr(spec, name) for name in ROBUST_PARTS}
     facts = scenario_plant_facts(scenario)
     if parts["course_compensation"]:
         parts["course_compensation"] = facts.slip_time_s != 0.0

@@ -37,16 +37,6 @@ from geofence_mujoco.core.cbf import (
 )
 from geofence_mujoco.loop.robust import NOISE_SIGMAS, RobustLaw, noise_averaging
 
-CBF_ROBUST_PARTS = (
-    "gain_cap",
-    "course_compensation",
-    "speed_feedback",
-    "speed_ramp",
-    "latency_compensation",
-    "sampled_margin",
-)
-"""The robust parts the CBF law takes (named as in ``controller.robust``; module docstring)."""
-
 
 class CbfMargin(NamedTuple):
     """The sampled-data tightening h_margin of the CBF law and its parts [m^2].
@@ -133,7 +123,7 @@ class CbfSetup(NamedTuple):
 
     enabled: bool
     parts: dict[str, bool]
-    """Each of :data:`CBF_ROBUST_PARTS`: on or off."""
+    """Each of :data:`~geofence_mujoco.loop.robust.ROBUST_PARTS`: on or off (module docstring)."""
     max_gain_per_s: float
     """The gain limit gamma and k_theta are capped at [1/s] (inf when the cap is off)."""
     barrier_gain_per_s: float

@@ -53,6 +53,17 @@ from geofence_mujoco.core.wheels import Drive, WheelCommand
 from geofence_mujoco.loop.controller import Command, Pose
 from geofence_mujoco.loop.kinematic import arc, carry_over_latency
 
+ROBUST_PARTS = (
+    "gain_cap",
+    "course_compensation",
+    "speed_feedback",
+    "speed_ramp",
+    "latency_compensation",
+    "sampled_margin",
+)
+"""The parts of the robust layer, as named in ``controller.robust`` and the summary (the CBF law
+takes the same names: ``loop.cbf_controller``)."""
+
 NOISE_SIGMAS = 3.0
 """The noise term covers this many standard deviations of the loop's answer to pose noise [-]:
 a Gaussian exceeds it one-sided with probability 0.13 % at any one instant (statistical)."""

@@ -21,7 +21,6 @@ from geofence_mujoco.loop.assembly import (
     robust_setup,
     start_pose,
 )
-from geofence_mujoco.loop.cbf_controller import CBF_ROBUST_PARTS
 from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, MarginTerms
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.robots.presets import PRESETS
@@ -254,7 +253,7 @@ def cbf_a_priori(scenario: Scenario, omega_wheel_max_radps: float) -> dict[str, 
 
 def cbf_lines(cbf: dict[str, Any]) -> list[str]:
     """``check``'s lines on the CBF law (:func:`cbf_a_priori`)."""
-    parts = [name for name in CBF_ROBUST_PARTS if cbf[name]]
+    parts = [name for name in ROBUST_PARTS if cbf[name]]
     window = ", ".join(f"[{lo:.2f}, {hi:.2f}]" for lo, hi in cbf["heading_window_deg"]) or "none"
     verdict = "feasible (>=" if cbf["feasible_start"] else "INFEASIBLE (<"
     fits = "fits" if cbf["bound_fits_wheels"] else "does NOT fit"
