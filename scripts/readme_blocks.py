@@ -388,6 +388,27 @@ def cbf_tuning() -> str:
     return f"Rule: {r['rule']}.\n\n" + _table(header, rows)
 
 
+JUDGED = "reports/maps/khepera_experiment_physics/judged_runs.json"
+
+
+def map_breach() -> str:
+    """The physics map's judged runs rerun with the scalar loop (``scripts/map_judged_runs.py``)."""
+    r = json.loads((REPO / JUDGED).read_text())
+    lines = [
+        f"The scalar loop of `run` on the map's {r['n_judged']} judged runs (`scripts/map_judged_runs.py`, "
+        f"`{JUDGED}`): {r['n_breaches']} left the fence."
+    ]
+    for b in r["breaches"]:
+        lines.append(
+            f"Start ({b['x_m']:.3f}, {b['y_m']:.3f}) m, heading {b['heading_deg']:g} deg, "
+            f"{100 * b['start_fence_margin_m']:.1f} cm inside the fence, |E(0)| = "
+            f"{b['E0_over_delta_T']:.3f} delta_T (delta' = {b['delta_robust_over_delta_T']:.3f} delta_T): "
+            f"|E| reached {b['max_E_over_delta_T']:.3f} delta_T and the robot left the fence by "
+            f"{-1000 * b['min_fence_margin_m']:.1f} mm."
+        )
+    return "\n\n".join(lines)
+
+
 def margin_edge() -> str:
     """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
@@ -700,6 +721,7 @@ REPORTS = (
     "reports/maps/paper_example1/map.json",
     "reports/maps/khepera_experiment/map.json",
     "reports/maps/khepera_experiment_physics/map.json",
+    JUDGED,
     MAIN,
     LONG,
     ROBUST,
@@ -814,6 +836,7 @@ BLOCKS = {
     "margin-paired": margin_paired,
     "margin-edge": margin_edge,
     "headline": headline,
+    "map-breach": map_breach,
     "cbf-comparison": cbf_comparison,
     "cbf-tuning": cbf_tuning,
     "yaml-reference": yaml_reference,
