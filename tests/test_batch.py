@@ -287,22 +287,28 @@ def test_interrupted_batch_sweep_resumes_by_chunk(tmp_path, monkeypatch):
     assert all(not differences(a, b) for a, b in zip(local, whole, strict=True))
 
 
-@pytest.mark.slow
-def test_batch_chunks_on_a_dask_cluster_give_the_same_rows(tmp_path, monkeypatch):
+def rows_here_and_on_dask(plan, folder) -> tuple[list[dict], list[dict]]:
+    """The batch executor's rows of ``plan`` in this process, and as Dask tasks on a LocalCluster."""
     distributed = pytest.importorskip("distributed")
     from geofence_mujoco.sweep.executors import DaskExecutor
 
-    sweep = {**EQUALITY_SWEEP, "samples": 4, "grid": {"controller.root": ["small", "large"]}}
-    plan = plan_sweep(load_sweep(write_sweep(tmp_path, sweep, KHEPERA_KINEMATIC)))
-    here = run_sweep(plan, tmp_path / "here", BatchExecutor(1), progress=False).rows
+    here = run_sweep(plan, folder / "here", BatchExecutor(1), progress=False).rows
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster:
         executor = DaskExecutor(cluster.scheduler_address, workers=1, chunks=True)
         try:
-            rows = run_sweep(plan, tmp_path / "dask", executor, progress=False).rows
+            rows = run_sweep(plan, folder / "dask", executor, progress=False).rows
         finally:
             executor.close()
+    return here, rows
+
+
+@pytest.mark.slow
+def test_batch_chunks_on_a_dask_cluster_give_the_same_rows(tmp_path):
+    sweep = {**EQUALITY_SWEEP, "samples": 4, "grid": {"controller.root": ["small", "large"]}}
+    plan = plan_sweep(load_sweep(write_sweep(tmp_path, sweep, KHEPERA_KINEMATIC)))
+    here, rows = rows_here_and_on_dask(plan, tmp_path)
     assert untimed(rows) == untimed(here)
     assert math.isfinite(sum(r.get("min_fence_margin_m") or 0.0 for r in rows))
 

@@ -178,21 +178,11 @@ def test_physics_rows_equal_local_rows_on_geometry_in_general_position(tmp_path)
 def test_physics_batch_chunks_on_a_dask_cluster_give_the_same_rows(tmp_path):
     """The batched physics engine's chunks as Dask tasks on a LocalCluster: the same rows as in
     this process (the same chunks, the same MuJoCo state, so bit for bit)."""
-    distributed = pytest.importorskip("distributed")
-    from geofence_mujoco.sweep.driver import run_sweep
-    from geofence_mujoco.sweep.executors import BatchExecutor, DaskExecutor
+    from test_batch import rows_here_and_on_dask
     from test_sweep import untimed
 
     sweep = {**MIXED_SWEEP, "samples": 3, "grid": {"controller.root": ["small", "large"]}}
     plan = plan_sweep(load_sweep(write_sweep(tmp_path, sweep, physics_base(1.5, {"speed": 0.5}))))
-    here = run_sweep(plan, tmp_path / "here", BatchExecutor(1), progress=False).rows
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
-    ) as cluster:
-        executor = DaskExecutor(cluster.scheduler_address, workers=1, chunks=True)
-        try:
-            rows = run_sweep(plan, tmp_path / "dask", executor, progress=False).rows
-        finally:
-            executor.close()
+    here, rows = rows_here_and_on_dask(plan, tmp_path)
     assert untimed(rows) == untimed(here)
     assert {r["backend"] for r in rows if r["outcome"] != "infeasible"} == {"physics"}

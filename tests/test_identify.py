@@ -20,6 +20,7 @@ from geofence_mujoco.errors import ConfigError, OutputError
 from geofence_mujoco.loop.assembly import scenario_plant_facts
 from geofence_mujoco.physics.identify import gain_scan, identify
 from geofence_mujoco.robots.plant_facts import (
+    DIMENSION_FIELDS,
     KHEPERA_MAX_HEADING_GAIN_PER_S,
     PHYSICS_DRIVES,
     DriveFacts,
@@ -52,15 +53,7 @@ def _preset(preset: str, *overrides: str):
 
 def _facts_file(tmp_path: Path, drive: DriveFacts, scenario) -> Path:
     dims = scenario.robot.dimensions
-    fields = (
-        "wheel_radius_m",
-        "wheel_separation_m",
-        "body_radius_m",
-        "body_height_m",
-        "mass_kg",
-        "wheel_speed_limit_mps",
-    )
-    facts = FactsFile(drive, scenario.robot.preset, {f: getattr(dims, f) for f in fields}, {}, {})
+    facts = FactsFile(drive, scenario.robot.preset, {f: getattr(dims, f) for f in DIMENSION_FIELDS}, {}, {})
     return write_facts_file(tmp_path / "facts.json", facts)
 
 

@@ -125,16 +125,26 @@ def test_contained_share_is_what_the_scalar_loop_gives():
     assert checked >= 2 + 3
 
 
-def test_physics_scenario_maps_its_kinematic_twin_with_a_note(tmp_path, capsys):
+def _physics_map(tmp_path, duration_s: float) -> tuple[dict, list[str], object]:
+    """A small physics scenario written to ``tmp_path``, the ``map`` arguments for it and its
+    output folder."""
     raw = scenario_dict(
         backend="physics",
-        duration=1.0,
+        duration=duration_s,
         controller={"rate_hz": 50},
         robot={"wheel_speed_limit": 0.814, "speed": 0.5},
     )
     (tmp_path / "p.yaml").write_text(json.dumps(raw), encoding="utf-8")
     out = tmp_path / "out"
-    args = ["map", str(tmp_path / "p.yaml"), "--resolution", "4", "--headings", "2", "--out", str(out)]
+    return (
+        raw,
+        ["map", str(tmp_path / "p.yaml"), "--resolution", "4", "--headings", "2", "--out", str(out)],
+        out,
+    )
+
+
+def test_physics_scenario_maps_its_kinematic_twin_with_a_note(tmp_path, capsys):
+    _, args, out = _physics_map(tmp_path, 1.0)
     assert cli_main([*args, "--kinematic"]) == 0
     assert "kinematic twin" in capsys.readouterr().err
     assert json.loads((out / "map.json").read_text())["backend"] == "kinematic"
@@ -142,27 +152,17 @@ def test_physics_scenario_maps_its_kinematic_twin_with_a_note(tmp_path, capsys):
 
 def test_a_physics_map_runs_the_mujoco_robot_and_agrees_with_run(tmp_path, capsys):
     """Without --kinematic a physics scenario is mapped on the MuJoCo robot (batched), and each
-    start's outcome is the one the scalar physics loop of ``run`` gives for it."""
-    raw = scenario_dict(
-        backend="physics",
-        duration=1.5,
-        controller={"rate_hz": 50},
-        robot={"wheel_speed_limit": 0.814, "speed": 0.5},
-    )
-    (tmp_path / "p.yaml").write_text(json.dumps(raw), encoding="utf-8")
-    out = tmp_path / "out"
-    args = ["map", str(tmp_path / "p.yaml"), "--resolution", "4", "--headings", "2", "--out", str(out)]
+    start's contained share is the one the scalar physics loop of ``run`` gives for it."""
+    raw, args, out = _physics_map(tmp_path, 1.5)
     assert cli_main(args) in (0, 1)
     assert "kinematic twin" not in capsys.readouterr().err
     assert json.loads((out / "map.json").read_text())["backend"] == "physics"
+    share = np.load(out / "map.npz")["contained_share"]
     scenario = parse_scenario(raw)
     plan = containment_map.plan_map(scenario, 4, 2, 1)
-    maps = containment_map.run_map(plan)
-    iy, ix = np.nonzero(plan.inside)
-    for pos in range(len(iy)):
-        for k, heading in enumerate(plan.headings_rad):
-            got = scalar_contained(scenario, plan.x_m[ix[pos]], plan.y_m[iy[pos]], heading)
-            assert bool(maps["contained_runs"][pos, k]) == got, (pos, k)
+    for iy, ix in zip(*np.nonzero(plan.inside), strict=True):
+        outcomes = [scalar_contained(scenario, plan.x_m[ix], plan.y_m[iy], h) for h in plan.headings_rad]
+        assert share[iy, ix] == np.mean(outcomes), (iy, ix)
 
 
 def test_a_folder_the_tool_did_not_create_is_never_written(tmp_path, capsys):

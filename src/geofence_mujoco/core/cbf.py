@@ -83,7 +83,7 @@ from typing import NamedTuple
 import numpy as np
 
 from geofence_mujoco.core.control import DIRECTIONS, Direction, direction_sign
-from geofence_mujoco.core.feasibility import wrap_angle
+from geofence_mujoco.core.feasibility import arc_intervals, wrap_angle
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.errors import ModelError
 
@@ -393,14 +393,7 @@ def heading_window(law: CbfLaw, x_m: float, y_m: float) -> CbfHeadingWindow:
     if tau is None:
         return CbfHeadingWindow((), best, max_h, 0.0)
     half = math.acos(tau)
-    lo, hi = best - half, best + half
-    if lo < -math.pi:
-        intervals = ((-math.pi, hi), (lo + 2.0 * math.pi, math.pi))
-    elif hi > math.pi:
-        intervals = ((-math.pi, hi - 2.0 * math.pi), (lo, math.pi))
-    else:
-        intervals = ((lo, hi),)
-    return CbfHeadingWindow(intervals, best, max_h, 2.0 * half)
+    return CbfHeadingWindow(arc_intervals(best, half), best, max_h, 2.0 * half)
 
 
 def nominal_bound_radps(law: CbfLaw, min_centre_distance_m: float | None = None) -> float:

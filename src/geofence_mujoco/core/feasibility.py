@@ -121,14 +121,14 @@ def heading_window(law: MobiusLaw, x_m: float, y_m: float, delta: float | None =
         return HeadingWindow(((-math.pi, math.pi),), best_heading_rad, min_error_abs, 2 * math.pi)
     half_width = math.pi - math.acos(threshold)
     return HeadingWindow(
-        _arc_intervals(best_heading_rad, half_width),
+        arc_intervals(best_heading_rad, half_width),
         best_heading_rad,
         min_error_abs,
         2 * half_width,
     )
 
 
-def _arc_intervals(center_rad: float, half_width_rad: float) -> tuple[tuple[float, float], ...]:
+def arc_intervals(center_rad: float, half_width_rad: float) -> tuple[tuple[float, float], ...]:
     """The arc center +- half_width as one or two intervals inside [-pi, pi]."""
     lo, hi = center_rad - half_width_rad, center_rad + half_width_rad
     if lo < -math.pi:

@@ -32,11 +32,11 @@ layer has one part per cause, each on by default and each named in ``summary.jso
   forward along the arc of the commands already sent, over the sensor latency plus half a
   hold period, so the law acts on the pose at the moment its command takes effect.
 * **Sampled-data barrier margin** (``sampled_margin``). The law and the feasibility check use
-  delta' = delta_T - Delta, where Delta bounds how far the true |E| can be carried above the
-  |E| the controller acts on: pose noise and the unmodelled turn-rate change over one hold,
-  mapped through the Lipschitz constant of E over the barrier region (:func:`sampled_margin`).
-  The law answers noise through a gain of at most g_max, i.e. it averages about 1 / (g_max h)
-  samples, so white noise counts with a factor sqrt(g_max h) (1 without a gain cap).
+  delta' = delta_T - Delta with Delta = hold + noise + latency: the worst-case rise of |E|
+  within one hold window (:func:`window_rise_sq`, from the law's own rate bounds
+  ``core.bounds.region_rates``), a 3-sigma allowance for the loop's answer to pose noise
+  (:func:`noise_averaging`) and, without latency compensation, the worst-case travel during the
+  latency. Which parts are bounds and which are statistical: docs/containment.md.
 """
 
 from __future__ import annotations

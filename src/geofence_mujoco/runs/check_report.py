@@ -21,7 +21,7 @@ from geofence_mujoco.loop.assembly import (
     robust_setup,
     start_pose,
 )
-from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, MarginTerms
+from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, NOISE_SIGMAS, MarginTerms
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.robots.presets import PRESETS
 from geofence_mujoco.runs.resources import describe_need, estimate_run
@@ -310,7 +310,7 @@ def margin_lines(robust: dict[str, Any]) -> list[str]:
     ]
     for part, share in m["shares"].items():
         keys = " / ".join(MARGIN_KEYS[part])
-        kind = "statistical, 3 sigma" if part.startswith("noise") else "worst case"
+        kind = f"statistical, {NOISE_SIGMAS:g} sigma" if part.startswith("noise") else "worst case"
         lines.append(f"  {MARGIN_PART_NAMES[part]:<16} {m[part]:.3g} ({100.0 * share:.0f} %, {kind}; {keys})")
     lines.append(
         f"  from             |omega| <= {m['turn_rate_max_radps']:.4g} rad/s, |d/dt feed-forward| <= "

@@ -84,14 +84,18 @@ def derive_columns(scenario: Scenario, law: MobiusLaw, loop: LoopResult) -> dict
 
 
 def turning_effort(omega_law_radps: np.ndarray, dt_s: float) -> dict[str, float | None]:
+    """The summary's turning-effort keys from the commanded omega of the law's steps."""
+    steps = omega_law_radps.size
+    max_step = float(np.max(np.abs(np.diff(omega_law_radps)))) if steps > 1 else 0.0
+    return effort_keys(float(np.sum(np.abs(omega_law_radps))), max_step, steps, dt_s)
+
+
+def effort_keys(sum_abs_omega_radps: float, max_step_radps: float, law_steps: int, dt_s: float) -> dict:
     """Mean |omega| commanded on the law's steps, and the largest change of the command from one
     law step to the next per second (None without law steps, or without two of them)."""
-    if omega_law_radps.size == 0:
-        return {"mean_abs_omega_cmd_radps": None, "max_abs_omega_rate_radps2": None}
-    rate = float(np.max(np.abs(np.diff(omega_law_radps)))) / dt_s if omega_law_radps.size > 1 else None
     return {
-        "mean_abs_omega_cmd_radps": float(np.mean(np.abs(omega_law_radps))),
-        "max_abs_omega_rate_radps2": rate,
+        "mean_abs_omega_cmd_radps": sum_abs_omega_radps / law_steps if law_steps > 0 else None,
+        "max_abs_omega_rate_radps2": max_step_radps / dt_s if law_steps > 1 else None,
     }
 
 

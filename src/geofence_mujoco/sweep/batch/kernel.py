@@ -514,12 +514,16 @@ def _record(p, consts, state, rec, k, measured, law: LawStep, cmd: Command, *, p
 
 
 def _record_effort(state, rec: Records, omega, abs_omega, prealigning: bool) -> None:
-    """The turning effort on law steps: the sum of |omega| and the largest step-to-step change."""
-    on = state.law_on if prealigning else True
+    """The turning effort on law steps: the sum of |omega| and the largest step-to-step change
+    (NaN before a run's first law step, which ``fmax`` skips)."""
     step = np.abs(omega - rec.last_omega_law)
-    rec.max_omega_step_law = np.where(
-        on & np.isfinite(step), np.fmax(rec.max_omega_step_law, step), rec.max_omega_step_law
-    )
+    if not prealigning:
+        np.fmax(rec.max_omega_step_law, step, out=rec.max_omega_step_law)
+        rec.sum_abs_omega_law += abs_omega
+        rec.last_omega_law[...] = omega
+        return
+    on = state.law_on
+    rec.max_omega_step_law = np.where(on, np.fmax(rec.max_omega_step_law, step), rec.max_omega_step_law)
     rec.sum_abs_omega_law = np.where(on, rec.sum_abs_omega_law + abs_omega, rec.sum_abs_omega_law)
     rec.last_omega_law = np.where(on, omega, rec.last_omega_law)
 

@@ -14,7 +14,7 @@ from geofence_mujoco.core.bounds import Thm6Bounds
 from geofence_mujoco.core.control import MobiusLaw
 from geofence_mujoco.errors import run_exit_code
 from geofence_mujoco.runs.results import RunSummary
-from geofence_mujoco.runs.runlog import scenario_keys, thm6_report
+from geofence_mujoco.runs.runlog import effort_keys, scenario_keys, thm6_report
 from geofence_mujoco.sweep.batch.kernel import ChunkResult
 from geofence_mujoco.sweep.batch.params import LoopShape
 
@@ -40,6 +40,7 @@ def run_summary(
     final = float(res.final_max_orbit_error_m[i])
     max_e = float(res.max_error_abs[i])
     duration = float(n * dt)
+    law_steps = n - int(res.prealign_steps[i])
     return RunSummary(**{
         **scenario_keys(scenario, law),
         "duration_s": duration,
@@ -57,7 +58,7 @@ def run_summary(
         "saturated_fraction": float(res.limit_steps[i] / n),
         "max_wheel_speed_mps": float(res.max_wheel_mps[i]),
         "max_abs_omega_cmd_radps": float(res.max_abs_omega[i]),
-        **_effort(res, i, n - int(res.prealign_steps[i]), dt),
+        **effort_keys(float(res.sum_abs_omega_law[i]), float(res.max_omega_step_law[i]), law_steps, dt),
         "prealigned": int(res.prealign_steps[i]) > 0,
         "prealign_time_s": int(res.prealign_steps[i]) * dt,
         "thm6": _thm6(res.thm6[i], res, i) if res.thm6 is not None else None,
@@ -68,17 +69,6 @@ def run_summary(
         "robust": {**robust, "course_tau_slip_s": _course_tau(shape, res, i)},
         "exit_code": run_exit_code(finished=True, contained=min_margin > 0.0),
     }).to_dict()  # fmt: skip
-
-
-def _effort(res: ChunkResult, i: int, law_steps: int, dt_s: float) -> dict[str, float | None]:
-    """``runlog.turning_effort`` from the chunk's reductions."""
-    if law_steps <= 0:
-        return {"mean_abs_omega_cmd_radps": None, "max_abs_omega_rate_radps2": None}
-    rate = float(res.max_omega_step_law[i]) / dt_s if law_steps > 1 else None
-    return {
-        "mean_abs_omega_cmd_radps": float(res.sum_abs_omega_law[i]) / law_steps,
-        "max_abs_omega_rate_radps2": rate,
-    }
 
 
 def convergence_time_s(last_outside_step: int, n_steps: int, dt_s: float) -> float | None:
