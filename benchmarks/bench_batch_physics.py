@@ -4,13 +4,17 @@ The sweep is ``sweeps/margin_evidence.yaml`` (Khepera IV on MuJoCo, robust layer
 law, 2 mm / 0.5 deg noise) with ``--samples`` per cell and ``--duration`` per run. On its
 feasible runs, in ``--rounds`` alternating rounds (a shared machine's load comes and goes):
 
-1. **overhead**: the batch executor (1 worker, in this process) against the bare
-   ``mujoco.batch`` stepping of the same runs (the same chunks and start states, the same
-   substeps and kinematics per control step, no controller): target at most
-   :data:`OVERHEAD_TARGET` x; shown for the whole executor (laws, starts, start states built)
-   and for the chunks' loops alone (the rows' ``wall_time_s``);
-2. **throughput**: the batch executor with ``--workers`` processes against the local executor
-   with as many: target at least :data:`THROUGHPUT_TARGET` x.
+1. **overhead**: the batch executor with 1 worker (in this process, its batches on every CPU)
+   against the bare ``mujoco.batch`` stepping of the same runs on as many threads (the same
+   chunks and start states, the same substeps and kinematics per control step, no
+   controller): target at most :data:`OVERHEAD_TARGET` x; shown for the whole executor (laws,
+   starts, start states built) and for the chunks' loops alone (the rows' ``wall_time_s``);
+2. **throughput**: the local executor with ``--workers`` processes against the batch executor,
+   in this process (1 worker, every CPU) and as a pool of as many processes (one thread
+   each): target at least :data:`THROUGHPUT_TARGET` x for the faster of the two. Its
+   *ceiling* is the local time over the bare one-thread stepping spread perfectly over the
+   workers: no executor that steps the same physics can do better, so a ceiling under the
+   target means the target needs faster physics (a newer MuJoCo), not a faster loop.
 
 Each figure is its best round. The local rows are compared with the batch rows (largest
 difference per column; physics amplifies the controller's last-bit differences, see
@@ -24,16 +28,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
 
 import mujoco
 
 from geofence_mujoco.physics.backend import substeps
-from geofence_mujoco.physics.batch_plant import KINEMATICS_STAGE, BatchPhysicsPlant
-from geofence_mujoco.provenance import versions
+from geofence_mujoco.physics.batch_plant import ALL_CPUS, KINEMATICS_STAGE, BatchPhysicsPlant
+from geofence_mujoco.provenance import machine, versions
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask
 from geofence_mujoco.sweep.executors import BatchExecutor, LocalExecutor, chunk_tasks
 from geofence_mujoco.sweep.plan import plan_sweep
@@ -55,12 +57,13 @@ def timed_rows(executor, tasks) -> tuple[float, dict[int, dict]]:
     return time.perf_counter() - start, rows
 
 
-def bare_seconds(tasks) -> float:
-    """Seconds to step the runs' chunks on ``mujoco.batch`` alone (start states built apart)."""
+def bare_seconds(tasks, nthread: int) -> float:
+    """Seconds to step the runs' chunks on ``mujoco.batch`` alone, on ``nthread`` C threads
+    (start states built apart)."""
     total = 0.0
     for chunk in chunk_tasks(tasks):
         scenario = chunk[0].scenario
-        plant = BatchPhysicsPlant([t.scenario for t in chunk])
+        plant = BatchPhysicsPlant([t.scenario for t in chunk], nthread)
         nstep = substeps(scenario)
         start = time.perf_counter()
         for _ in range(scenario.n_control_steps):
@@ -94,11 +97,12 @@ def main() -> None:
     overrides = [f"samples={args.samples}", f"set.duration={args.duration}"]
     plan = plan_sweep(load_sweep(SWEEP, overrides))
     tasks = [RunTask(r.index, r.scenario) for r in plan.runs if r.infeasible is None]
-    bare, batch1, loop1, batch_n, local_n = [], [], [], [], []
+    bare, bare1, batch1, loop1, batch_n, local_n = [], [], [], [], [], []
     local_rows: dict[int, dict] = {}
     batch_rows: dict[int, dict] = {}
     for _ in range(args.rounds):
-        bare.append(bare_seconds(tasks))
+        bare.append(bare_seconds(tasks, ALL_CPUS))
+        bare1.append(bare_seconds(tasks, 1))
         seconds, batch_rows = timed_rows(BatchExecutor(1), tasks)
         batch1.append(seconds)
         loop1.append(sum(row.get("wall_time_s") or 0.0 for row in batch_rows.values()))
@@ -109,7 +113,9 @@ def main() -> None:
     n = len(tasks)
     overhead = min(batch1) / min(bare)
     loop_overhead = min(loop1) / min(bare)
-    throughput = min(local_n) / min(batch_n)
+    in_process, pool = min(local_n) / min(batch1), min(local_n) / min(batch_n)
+    throughput = max(in_process, pool)
+    ceiling = min(local_n) / (min(bare1) / args.workers)
     diffs = largest_differences(local_rows, batch_rows)
     same_outcome = sum(local_rows[r]["outcome"] == batch_rows[r]["outcome"] for r in local_rows)
     result = {
@@ -118,10 +124,11 @@ def main() -> None:
         "benchmark": "bench_batch_physics",
         "sweep": str(SWEEP.relative_to(REPO)),
         "overrides": overrides,
-        "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
+        "machine": machine(),
         "runs_executed": n,
         "control_steps_per_run": plan.runs[0].scenario.n_control_steps,
         "bare_batch_s_per_run": min(bare) / n,
+        "bare_batch_1_thread_s_per_run": min(bare1) / n,
         "batch_1worker_s_per_run": min(batch1) / n,
         "overhead_ratio": overhead,
         "batch_loop_s_per_run": min(loop1) / n,
@@ -131,8 +138,17 @@ def main() -> None:
         "batch_workers_s_per_run": min(batch_n) / n,
         "local_workers_s_per_run": min(local_n) / n,
         "throughput_ratio": throughput,
+        "throughput_in_process": in_process,
+        "throughput_pool": pool,
         "throughput_target": THROUGHPUT_TARGET,
-        "rounds_s": {"bare": bare, "batch_1": batch1, "batch_workers": batch_n, "local_workers": local_n},
+        "throughput_ceiling": ceiling,
+        "rounds_s": {
+            "bare": bare,
+            "bare_1_thread": bare1,
+            "batch_1": batch1,
+            "batch_workers": batch_n,
+            "local_workers": local_n,
+        },
         "same_outcome_runs": same_outcome,
         "largest_difference_vs_local": diffs,
     }
@@ -140,13 +156,16 @@ def main() -> None:
     lines = [
         ("machine", result["machine"]),
         ("sweep", f"{n} runs of {result['control_steps_per_run']} steps ({' '.join(overrides)})"),
-        ("bare batch", f"{1e3 * min(bare) / n:.2f} ms per run (mujoco.batch stepping only)"),
-        ("batch, 1 worker", f"{1e3 * min(batch1) / n:.2f} ms per run"),
+        ("bare batch", f"{1e3 * min(bare) / n:.2f} ms per run (mujoco.batch stepping only, every CPU)"),
+        ("bare, 1 thread", f"{1e3 * min(bare1) / n:.2f} ms per run"),
+        ("batch, 1 worker", f"{1e3 * min(batch1) / n:.2f} ms per run (every CPU)"),
         ("batch / bare", f"{overhead:.3f} (target <= {OVERHEAD_TARGET:g}; laws, starts and states included)"),
         ("loop / bare", f"{loop_overhead:.3f} (the chunks' loops alone: wall_time_s of the rows)"),
         (f"local, {w} workers", f"{1e3 * min(local_n) / n:.2f} ms per run"),
-        (f"batch, {w} workers", f"{1e3 * min(batch_n) / n:.2f} ms per run"),
-        ("local / batch", f"{throughput:.2f} (target >= {THROUGHPUT_TARGET:g})"),
+        (f"batch, {w} workers", f"{1e3 * min(batch_n) / n:.2f} ms per run (one thread each)"),
+        ("local / batch", f"{throughput:.2f} (target >= {THROUGHPUT_TARGET:g}; 1 worker {in_process:.2f}, "
+         f"{w} workers {pool:.2f})"),
+        ("ceiling", f"{ceiling:.2f} (local / bare stepping over {w} workers: the best any executor can do)"),
         ("rows vs local", f"{same_outcome}/{n} same outcome; largest margin difference "
          f"{diffs.get('min_fence_margin_m', 0.0):.2g} m"),
     ]  # fmt: skip

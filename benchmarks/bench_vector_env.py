@@ -5,8 +5,10 @@
 default scenario with the steady-orbit turn rate omega = v / r_d for the same number of
 control steps, in one process and one invocation, each timed best-of-N to damp this machine's
 noise (resets not timed). The vector time is divided by N. The batch is timed on one C thread
-(the default, as the sweep's batches) and on all CPUs. Target (issue 20): per-env vector step
-/ single step <= 0.5. The result is printed and written as JSON.
+(the default, as the sweep's batches) and on all CPUs, and the bare stepping of the same batch
+(its substeps and kinematics, no environment) on one thread is timed too: that is the floor
+of the one-thread ratio. Target (issue 20): per-env vector step / single step <= 0.5. The
+result is printed and written as JSON.
 
     python benchmarks/bench_vector_env.py [--envs 16] [--steps 400] [--repeats 3]
 """
@@ -39,6 +41,16 @@ def time_steps(env, steps: int, action: np.ndarray) -> float:
     return time.perf_counter() - start
 
 
+def time_bare(env, steps: int) -> float:
+    """Seconds for ``steps`` control periods of the vector env's batch alone (no environment)."""
+    env.reset(seed=0)
+    plant = env.physics
+    start = time.perf_counter()
+    for _ in range(steps):
+        plant.advance()
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", type=int, default=16)
@@ -51,11 +63,13 @@ def main() -> None:
     one = np.array([omega], np.float32)
     batched = {threads: GeofenceVectorEnv(args.envs, nthread=threads) for threads in (1, 0)}
     rows = np.full((args.envs, 1), omega, np.float32)
-    times: dict[str, list[float]] = {"single": [], "vector_1_thread": [], "vector_all_cpus": []}
+    names = ("single", "vector_1_thread", "vector_all_cpus", "bare_1_thread")
+    times: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(args.repeats):
         times["single"].append(time_steps(single, args.steps, one))
         times["vector_1_thread"].append(time_steps(batched[1], args.steps, rows) / args.envs)
         times["vector_all_cpus"].append(time_steps(batched[0], args.steps, rows) / args.envs)
+        times["bare_1_thread"].append(time_bare(batched[1], args.steps) / args.envs)
     us = {name: 1e6 * min(values) / args.steps for name, values in times.items()}
     result = {
         "versions": versions(),
@@ -68,6 +82,8 @@ def main() -> None:
         "vector_step_us_per_env_all_cpus": us["vector_all_cpus"],
         "ratio_1_thread": us["vector_1_thread"] / us["single"],
         "ratio_all_cpus": us["vector_all_cpus"] / us["single"],
+        "bare_batch_us_per_env_1_thread": us["bare_1_thread"],
+        "ratio_floor_1_thread": us["bare_1_thread"] / us["single"],
         "target_ratio": TARGET_RATIO,
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
     }
@@ -79,6 +95,10 @@ def main() -> None:
             f"vector, {label:8s}       {us['vector_' + key]:.1f} us per env ({args.envs} envs)  "
             f"ratio {ratio:.2f} (target <= {TARGET_RATIO})"
         )
+    print(
+        f"bare batch, 1 thread   {us['bare_1_thread']:.1f} us per env  "
+        f"ratio {result['ratio_floor_1_thread']:.2f} (the one-thread floor)"
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_name(f".{args.out.name}.tmp-{os.getpid()}")
     tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")

@@ -410,15 +410,34 @@ def map_breach() -> str:
 
 
 def margin_edge() -> str:
-    """Starts at the very edge of the robust window (``scripts/margin_edge_starts.py``)."""
+    """Starts at the very edge of the robust window, from rest and at speed, and the launch probe
+    (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
-    w = r["worst"]
+    rest, speed = r["from_rest"], r["at_speed"]
+    w = rest["worst"]
+    turning = [p for p in r["launch_probe"] if p["curvature_per_m"] > 0]
+    straight = [p for p in r["launch_probe"] if p["curvature_per_m"] == 0]
+    lo = min(p["max_heading_deficit_rad"] for p in turning)
+    hi = max(p["max_heading_deficit_rad"] for p in turning)
+    flat = max(abs(p["max_heading_deficit_rad"]) for p in straight)
+    end_lo = min(p["final_heading_deficit_rad"] for p in turning)
+    end_hi = max(p["final_heading_deficit_rad"] for p in turning)
     return (
         f"From {r['n_runs']} starts {r['edge_deg']:g} deg inside the robust window's ends (physics, "
-        f"{r['duration_s']:g} s from rest; `scripts/margin_edge_starts.py`, `{EDGE}`), the true |E| "
-        f"went above delta_T in {r['n_above_delta_T']} and left the fence in {r['n_breaches']}; the "
-        f"largest |E| / delta_T was {r['max_E_over_delta_T']:.4f} (at v = {w['speed_mps']:g} m/s; that "
-        f"run's smallest fence margin was {w['min_fence_margin_m']:+.3f} m)."
+        f"{r['duration_s']:g} s; `scripts/margin_edge_starts.py`, `{EDGE}`):\n\n"
+        f"* **from rest** (as `run` starts): the true |E| went above delta_T in "
+        f"{rest['n_above_delta_T']} and left the fence in {rest['n_breaches']}; the largest |E| / "
+        f"delta_T was {rest['max_E_over_delta_T']:.4f} (at v = {w['speed_mps']:g} m/s; that run's "
+        f"smallest fence margin was {w['min_fence_margin_m']:+.3f} m);\n"
+        f"* **at speed** (the same starts with `physics.start_at_speed: true`, no launch): above "
+        f"delta_T in {speed['n_above_delta_T']}, left the fence in {speed['n_breaches']}, largest "
+        f"|E| / delta_T {speed['max_E_over_delta_T']:.4f}.\n\n"
+        f"The open-loop launch probe in the same report: launched along the speed ramp "
+        f"({turning[0]['ramp_accel_mps2']:.2f} m/s^2) at a constant curvature of "
+        f"{min(p['curvature_per_m'] for p in turning):g} to {max(p['curvature_per_m'] for p in turning):g} "
+        f"1/m, the body fell behind the integral of the commanded turn rate by {lo:.3f} to {hi:.3f} rad "
+        f"(a straight launch: {flat:.1e} rad), and {end_lo:.3f} to {end_hi:.3f} rad of it was still there "
+        f"at the end of the probe ({turning[0]['duration_s']:g} s, a second at speed)."
     )
 
 
@@ -580,6 +599,7 @@ MAPS = {
     "paper_example1": "Example 1, the paper's law on the ideal unicycle",
     "khepera_experiment": "the Khepera experiment's kinematic twin, robust layer on",
     "khepera_experiment_physics": "the Khepera experiment on the MuJoCo robot, robust layer on",
+    "khepera_experiment_physics_40": "the same at the size of issue 20's 20-minute target (30 s runs)",
 }
 
 
@@ -628,6 +648,12 @@ def benchmarks() -> str:
          f"{env['ratio']:.2f} ({env['env_step_us_per_step']:.1f} us / {env['bare_us_per_step']:.1f} us); "
          f"with the shield {env['shielded_ratio']:.2f}", f"<= {env['target_ratio']:g}"),
     ]  # fmt: skip
+    for name in BATCH_PHYSICS_RESULTS:
+        if (REPO / name).exists():
+            rows += _batch_physics_rows(load(name), name)
+    for name in VECTOR_ENV_RESULTS:
+        if (REPO / name).exists():
+            rows.append(_vector_env_row(load(name), name))
     video = REPO / "benchmarks" / "results" / "video.json"
     if video.exists():
         v = load("benchmarks/results/video.json")
@@ -639,6 +665,45 @@ def benchmarks() -> str:
             f"<= {v['target_single']:g}; <= {v['target_parallel']:g}",
         ))  # fmt: skip
     return _table(("benchmark", "measured (one run, ratio of times)", "target"), rows)
+
+
+BATCH_PHYSICS_RESULTS = (
+    "benchmarks/results/batch_physics.json",
+    "benchmarks/results/batch_physics_mujoco41.json",
+)
+"""``bench_batch_physics.py`` results: the lock's MuJoCo, and the side measurement with 4.1.0."""
+VECTOR_ENV_RESULTS = ("benchmarks/results/vector_env.json", "benchmarks/results/vector_env_mujoco41.json")
+"""``bench_vector_env.py`` results, as above."""
+
+
+def _batch_physics_rows(b: dict, name: str) -> list[tuple[str, str, str]]:
+    """The batched physics engine's overhead and throughput rows of one benchmark result."""
+    what = (
+        f"{b['runs_executed']} runs of {b['control_steps_per_run']} control steps, MuJoCo "
+        f"{b['versions']['mujoco']} (`{name}`)"
+    )
+    w = b["workers"]
+    return [
+        (f"`bench_batch_physics.py`: batch executor (1 worker, every CPU) / bare `mujoco.batch` stepping "
+         f"on as many threads, {what}",
+         f"{b['overhead_ratio']:.2f} ({1000 * b['batch_1worker_s_per_run']:.1f} ms / "
+         f"{1000 * b['bare_batch_s_per_run']:.1f} ms)", f"<= {b['overhead_target']:g}"),
+        (f"`bench_batch_physics.py`: local executor ({w} workers) / batch executor, {what}",
+         f"{b['throughput_ratio']:.2f} (1 worker on every CPU {b['throughput_in_process']:.2f}, {w} workers "
+         f"{b['throughput_pool']:.2f}); ceiling {b['throughput_ceiling']:.2f}",
+         f">= {b['throughput_target']:g}"),
+    ]  # fmt: skip
+
+
+def _vector_env_row(v: dict, name: str) -> tuple[str, str, str]:
+    """The vector environment's per-environment step against one ``env.step``."""
+    return (
+        f"`bench_vector_env.py`: vector env step per env / one `env.step`, {v['envs']} envs, MuJoCo "
+        f"{v['versions']['mujoco']} (`{name}`)",
+        f"1 thread {v['ratio_1_thread']:.2f}, all CPUs {v['ratio_all_cpus']:.2f} (single "
+        f"{v['single_step_us']:.0f} us); bare batch on 1 thread {v['ratio_floor_1_thread']:.2f}",
+        f"<= {v['target_ratio']:g}",
+    )  # fmt: skip
 
 
 def scenario_example() -> str:
@@ -715,12 +780,15 @@ REPORTS = (
     "reports/bench_sweep.json",
     "reports/bench_batch.json",
     "reports/shield_env_benchmark.json",
+    *BATCH_PHYSICS_RESULTS,
+    *VECTOR_ENV_RESULTS,
     "reports/shield_evidence.json",
     "reports/plant_identification.json",
     "reports/containment_diagnosis.json",
     "reports/maps/paper_example1/map.json",
     "reports/maps/khepera_experiment/map.json",
     "reports/maps/khepera_experiment_physics/map.json",
+    "reports/maps/khepera_experiment_physics_40/map.json",
     JUDGED,
     MAIN,
     LONG,
@@ -746,7 +814,7 @@ def provenance() -> str:
         elif "mujoco" in report:
             made = f"mujoco {report['mujoco']} (other versions not recorded)"
         else:
-            made = "not recorded (written before reports recorded their versions)"
+            made = "not recorded (written before its tool recorded versions)"
         rows.append((f"`{path}`", made))
     return _table(("numbers", "made with"), rows)
 
@@ -813,8 +881,8 @@ def timings() -> str:
     for name in MAPS:
         m = load(f"reports/maps/{name}/map.json")
         rows.append((
-            f"`map` of `{name}`: {m['runs']:,} kinematic runs of {m['duration_s']:g} s",
-            f"{m['wall_time_s']:.0f} s ({m['per_run_ms']:.2f} ms per run)", "not recorded",
+            f"`map` of `{name}`: {m['runs']:,} {m.get('backend', 'kinematic')} runs of {m['duration_s']:g} s",
+            f"{m['wall_time_s']:.0f} s ({m['per_run_ms']:.2f} ms per run)", m.get("machine", "not recorded"),
             f"`reports/maps/{name}/map.json`",
         ))  # fmt: skip
     rows.append((

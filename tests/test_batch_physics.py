@@ -19,7 +19,7 @@ import pytest
 from conftest import scenario_dict
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import wrap_angle
-from geofence_mujoco.physics.batch_plant import BatchPhysicsPlant
+from geofence_mujoco.physics.batch_plant import ALL_CPUS, BatchPhysicsPlant
 from geofence_mujoco.runs.runner import simulate
 from geofence_mujoco.sweep import batch
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask, run_chunk_tasks, run_task
@@ -126,6 +126,16 @@ def test_physics_rows_equal_local_rows_with_noise_latency_saturation_roots_direc
     assert any(r["prealigned"] for r in local) and any(not r["prealigned"] for r in local)
     assert all(isinstance(r["robust.course_tau_slip_s"], float) for r in local)  # course compensation ran
     assert max(largest_differences((r, rows[r["run"]]) for r in local).values()) < PHYSICS_TOL_M
+
+
+def test_the_batch_threads_do_not_change_a_run(tmp_path):
+    """``map`` and a one-worker batch sweep step on every CPU (``ALL_CPUS``), a pool worker on one
+    thread: each thread steps whole simulations, so the rows are the same bit for bit."""
+    tasks = planned(tmp_path, {**MIXED_SWEEP, "samples": 1}, physics_base(1.0, PRESET_ROBOTS["khepera4"]))
+    one, every = run_chunk_tasks(tasks, nthread=1), run_chunk_tasks(tasks, nthread=ALL_CPUS)
+    strip = [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in one]
+    assert len(tasks) >= 6
+    assert strip == [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in every]
 
 
 def test_a_failed_physics_run_is_no_longer_stepped_and_the_others_go_on():

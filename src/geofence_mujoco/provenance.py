@@ -8,6 +8,7 @@ versions for a fresh install.
 
 from __future__ import annotations
 
+import os
 import platform
 from importlib import metadata
 
@@ -32,3 +33,8 @@ def versions() -> dict[str, str]:
 def describe(recorded: dict[str, str]) -> str:
     """``Python 3.11, mujoco 4.0.1, dm-control 1.0.52, ...`` for tables and notes."""
     return ", ".join(f"{'Python' if k == 'python' else k} {v}" for k, v in recorded.items())
+
+
+def machine() -> str:
+    """``2 cores, x86_64, Python 3.11.7``: where a timing was measured."""
+    return f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}"

@@ -24,6 +24,7 @@ from geofence_mujoco.config.loading import load_scenario
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError, Judged, judged_exit_code, plural
 from geofence_mujoco.progress import progress_bar, wants_progress
+from geofence_mujoco.provenance import machine, versions
 from geofence_mujoco.runs.output import MAPS_ROOT, check_out_dir
 from geofence_mujoco.sweep import batch
 from geofence_mujoco.sweep.containment_map import (
@@ -175,6 +176,8 @@ def _report(plan: MapPlan, maps, wall_s: float, note: str | None) -> dict[str, A
         "robust": plan.shared.robust,
         "wall_time_s": wall_s,
         "per_run_ms": 1e3 * wall_s / max(plan.n_runs, 1),
+        "machine": machine(),
+        "versions": versions(),
     }
 
 

@@ -30,7 +30,12 @@ from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.physics.backend import MAX_TILT_DEG, WHEEL_LIFT_SHARE, PhysicsPlant, model_spec, substeps
 
 BATCH_THREADS = 1
-"""C threads of a batch [-]: the sweep runs one batch per worker process, one per core."""
+"""C threads of a batch in a worker process [-]: a pool runs one batch per worker, one per core."""
+
+ALL_CPUS = 0
+"""C threads of a batch that runs in this process alone (``map``, a one-worker batch sweep):
+``mujoco.batch`` takes 0 as all CPUs. The threads step separate simulations, so the results do
+not depend on their number (``test_the_batch_threads_do_not_change_a_run``)."""
 
 KINEMATICS_STAGE = mujoco.mjtStage.mjSTAGE_POS
 """The forward stages computed after each control period: positions (site poses, body frames)."""

@@ -193,10 +193,11 @@ def chunk_runs(plan: MapPlan) -> int:
     return batch.PHYSICS_CHUNK_RUNS if plan.scenario.backend == "physics" else batch.CHUNK_RUNS
 
 
-def chunk_plant(plan: MapPlan, start: int, stop: int, params) -> Any:
+def chunk_plant(plan: MapPlan, start: int, stop: int, params, nthread: int | None = None) -> Any:
     """The kernel's plant of runs ``start`` to ``stop``: None (the ideal unicycle), or on physics
     a :class:`~geofence_mujoco.sweep.batch.physics.PhysicsArcs` of the runs' scenarios (the
-    start pose and seed of each run put into the map's scenario)."""
+    start pose and seed of each run put into the map's scenario), on ``nthread`` C threads
+    (None: the batch plant's default, one per worker)."""
     if plan.scenario.backend != "physics":
         return None
     from geofence_mujoco.sweep.batch.physics import PhysicsArcs
@@ -218,14 +219,17 @@ def chunk_plant(plan: MapPlan, start: int, stop: int, params) -> Any:
                 sensors=dataclasses.replace(base.sensors, seed=int(seed)),
             )
         )
-    return PhysicsArcs(runs)
+    return PhysicsArcs(runs) if nthread is None else PhysicsArcs(runs, nthread)
 
 
-def map_chunk(plan: MapPlan, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, int, int]:
+def map_chunk(
+    plan: MapPlan, start: int, stop: int, nthread: int | None = None
+) -> tuple[np.ndarray, np.ndarray, int, int]:
     """(contained, convergence time [s] or NaN, failed count, rounding-sensitive count) of runs
-    ``start`` to ``stop`` (see :func:`batch.aliased`); the unit of work, also as a Dask task."""
+    ``start`` to ``stop`` (see :func:`batch.aliased`); the unit of work, also as a Dask task
+    (``nthread``: see :func:`chunk_plant`)."""
     shape, p, seeds, prealign = chunk_inputs(plan, start, stop)
-    res = batch.run_chunk(shape, p, seeds, prealign, plant=chunk_plant(plan, start, stop, p))
+    res = batch.run_chunk(shape, p, seeds, prealign, plant=chunk_plant(plan, start, stop, p, nthread))
     n, dt = shape.n_steps, shape.dt_s
     last = res.last_outside_step
     conv = np.where(last < 0, 0.0, (last + 1) * dt)
@@ -234,19 +238,28 @@ def map_chunk(plan: MapPlan, start: int, stop: int) -> tuple[np.ndarray, np.ndar
     return contained, conv, int(res.failed.sum()), int(batch.aliased(res, shape).sum())
 
 
+def in_process_threads(plan: MapPlan) -> int | None:
+    """C threads of a chunk run in this process: every CPU on physics, None on the unicycle."""
+    if plan.scenario.backend != "physics":
+        return None
+    from geofence_mujoco.physics.batch_plant import ALL_CPUS
+
+    return ALL_CPUS
+
+
 def estimate_s(plan: MapPlan) -> float:
-    """Seconds the map should take here, from a pilot chunk of the first starts (after a
-    warm-up step, so that first-call costs do not count)."""
+    """Seconds the map should take in this process, from a pilot chunk of the first starts
+    (after a warm-up step, so that first-call costs do not count)."""
     if plan.n_runs == 0:
         return 0.0
     stop = min(chunk_runs(plan), plan.n_runs)
     shape, p, seeds, prealign = chunk_inputs(plan, 0, stop)
-    batch.run_chunk(
-        dataclasses.replace(shape, n_steps=1), p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p)
-    )
+    threads = in_process_threads(plan)
+    warm_up = dataclasses.replace(shape, n_steps=1)
+    batch.run_chunk(warm_up, p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p, threads))
     pilot = dataclasses.replace(shape, n_steps=min(PILOT_STEPS, shape.n_steps))
     start = time.perf_counter()
-    batch.run_chunk(pilot, p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p))
+    batch.run_chunk(pilot, p, seeds, prealign, plant=chunk_plant(plan, 0, stop, p, threads))
     per_run_step = (time.perf_counter() - start) / (len(seeds) * pilot.n_steps)
     return per_run_step * plan.n_runs * shape.n_steps
 
@@ -269,7 +282,8 @@ def run_map(plan: MapPlan, *, client=None, on_chunk=None) -> dict[str, Any]:
     ranges = [(start, min(n, start + size)) for start in range(0, n, size)]
     futures = []
     if client is None:
-        done = ((r, map_chunk(plan, *r)) for r in ranges)
+        threads = in_process_threads(plan)
+        done = ((r, map_chunk(plan, *r, threads)) for r in ranges)
     else:
         import distributed
 

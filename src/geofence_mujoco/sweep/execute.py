@@ -66,9 +66,10 @@ def run_task(task: RunTask) -> dict[str, Any]:
     return {"run": task.index, **result_columns(summary)}
 
 
-def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
+def run_chunk_tasks(tasks: Sequence[RunTask], nthread: int | None = None) -> list[dict[str, Any]]:
     """Run Möbius-law tasks at once (:mod:`geofence_mujoco.sweep.batch`; kinematic, or physics on
-    ``mujoco.batch``), those of one chunk shape together.
+    ``mujoco.batch`` with ``nthread`` C threads, None for the default of a worker process), those
+    of one chunk shape together.
 
     Returns the rows :func:`run_task` would return, in task order. A task the batch engine
     cannot finish (its pose turned non-finite, its pre-alignment timed out, its physics
@@ -88,7 +89,7 @@ def run_chunk_tasks(tasks: Sequence[RunTask]) -> list[dict[str, Any]]:
             rows[i] = {"run": task.index, "outcome": "infeasible", "message": str(err)}
         except Exception as err:
             rows[i] = {"run": task.index, "outcome": "error", "message": f"{type(err).__name__}: {err}"}
-    for slot, summary in zip(slots, batch.simulate_prepared(prepared), strict=True):
+    for slot, summary in zip(slots, batch.simulate_prepared(prepared, nthread), strict=True):
         task = tasks[slot]
         rows[slot] = run_task(task) if summary is None else {"run": task.index, **result_columns(summary)}
     return rows

@@ -14,6 +14,7 @@ imported only when asked for; its workers must be able to import ``geofence_mujo
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -186,8 +187,9 @@ class BatchExecutor:
     (:mod:`geofence_mujoco.sweep.batch`).
 
     Args:
-        workers: processes, >= 1; 1 runs every chunk in this process, more run chunks in a
-            ``spawn`` pool (the tasks are cut into at least one chunk per worker).
+        workers: processes, >= 1; 1 runs every chunk in this process, its physics on every
+            CPU (``mujoco.batch`` threads), more run chunks in a ``spawn`` pool, one thread per
+            worker (the tasks are cut into at least one chunk per worker).
     """
 
     def __init__(self, workers: int) -> None:
@@ -197,7 +199,13 @@ class BatchExecutor:
     @contextmanager
     def results(self, tasks: Sequence[RunTask]) -> Iterator[Iterator[dict[str, Any]]]:
         """Yield an iterator of result rows, a chunk at a time."""
-        with _mapped(run_chunk_tasks, chunk_tasks(tasks, self.workers), self.workers) as chunks:
+        chunks = chunk_tasks(tasks, self.workers)
+        run = run_chunk_tasks
+        if self.workers == 1 or len(chunks) <= 1:
+            from geofence_mujoco.physics.batch_plant import ALL_CPUS
+
+            run = functools.partial(run_chunk_tasks, nthread=ALL_CPUS)
+        with _mapped(run, chunks, self.workers) as chunks:
             yield (row for rows in chunks for row in rows)
 
     def close(self) -> None:

@@ -177,11 +177,12 @@ def stack_params(runs: Sequence[PreparedRun]) -> KernelParams:
     return stack([r.shared.params for r in runs]).with_start(StartTerms(x0, y0, h0, target))
 
 
-def simulate_prepared(runs: Sequence[PreparedRun]) -> list[dict[str, Any] | None]:
+def simulate_prepared(runs: Sequence[PreparedRun], nthread: int | None = None) -> list[dict[str, Any] | None]:
     """Summaries (``summary.json`` mappings) of ``runs``, in order, of any loop shapes.
 
     Runs are simulated together with those of the same :class:`ChunkShape` (the caller bounds
-    how many: :func:`group_by_shape`).
+    how many: :func:`group_by_shape`); a physics chunk steps on ``nthread`` C threads (None: the
+    batch plant's default, one thread per worker process).
 
     Returns:
         One summary per run, or None where the scalar loop must redo it (failed or
@@ -192,12 +193,15 @@ def simulate_prepared(runs: Sequence[PreparedRun]) -> list[dict[str, Any] | None
     for i, run in enumerate(runs):
         groups.setdefault(chunk_shape(run.scenario), []).append(i)
     for shape, slots in groups.items():
-        for slot, summary in zip(slots, _simulate_shape(shape, [runs[i] for i in slots]), strict=True):
+        got = _simulate_shape(shape, [runs[i] for i in slots], nthread)
+        for slot, summary in zip(slots, got, strict=True):
             summaries[slot] = summary
     return summaries
 
 
-def _simulate_shape(chunk: ChunkShape, runs: Sequence[PreparedRun]) -> list[dict[str, Any] | None]:
+def _simulate_shape(
+    chunk: ChunkShape, runs: Sequence[PreparedRun], nthread: int | None
+) -> list[dict[str, Any] | None]:
     """:func:`simulate_prepared` for runs that all have chunk shape ``chunk``."""
     shape = chunk.loop
     seeds = np.array([r.scenario.sensors.seed for r in runs], dtype=np.int64)
@@ -206,7 +210,8 @@ def _simulate_shape(chunk: ChunkShape, runs: Sequence[PreparedRun]) -> list[dict
     if chunk.arena is not None:
         from geofence_mujoco.sweep.batch.physics import PhysicsArcs
 
-        plant = PhysicsArcs([r.scenario for r in runs])
+        scenarios = [r.scenario for r in runs]
+        plant = PhysicsArcs(scenarios) if nthread is None else PhysicsArcs(scenarios, nthread)
     res = run_chunk(shape, stack_params(runs), seeds, prealign, [r.shared.law for r in runs], plant)
     share = res.wall_time_s / len(runs)
     redo = res.failed | aliased(res, shape)

@@ -16,7 +16,7 @@ import numpy as np
 
 from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.core.feasibility import wrap_angle
-from geofence_mujoco.physics.batch_plant import BatchPhysicsPlant
+from geofence_mujoco.physics.batch_plant import BATCH_THREADS, BatchPhysicsPlant
 from geofence_mujoco.sweep.batch.kernel import Command, LoopState
 
 
@@ -25,10 +25,11 @@ class PhysicsArcs:
 
     Args:
         scenarios: the chunk's runs, in the kernel's order.
+        nthread: the batch's C threads (``batch_plant.ALL_CPUS``: all CPUs).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario]) -> None:
-        self.plant = BatchPhysicsPlant(scenarios)
+    def __init__(self, scenarios: Sequence[Scenario], nthread: int = BATCH_THREADS) -> None:
+        self.plant = BatchPhysicsPlant(scenarios, nthread)
 
     def start(self, state: LoopState) -> None:
         """The pose site's start poses (the robot as ``PhysicsPlant`` places it)."""
