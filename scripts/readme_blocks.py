@@ -166,6 +166,7 @@ MARGIN_REPORTS = (
 )
 """The margin evidence's rows (``sweeps/margin_evidence*.yaml``)."""
 EDGE = "reports/margin_edge_starts.json"
+ACCEPTANCE = "reports/margin_acceptance.json"
 
 
 def containment() -> str:
@@ -409,6 +410,27 @@ def map_breach() -> str:
     return "\n\n".join(lines)
 
 
+def margin_acceptance() -> str:
+    """What each part of the margin costs in acceptance (``scripts/margin_acceptance.py``)."""
+    r = json.loads((REPO / ACCEPTANCE).read_text())
+    n, a = r["n_starts"], r["accepted"]
+    noise = r["margin_over_delta_T"]["noise term alone (no hold term)"][1]
+    heading = r["margin_over_delta_T"]["heading-noise part alone"][1]
+
+    def share(name: str) -> str:
+        return f"{a[name]} ({100 * a[name] / n:.1f} %)"
+
+    return (
+        f"Of the {n} paper-feasible starts of `margin_evidence` (`scripts/margin_acceptance.py`, "
+        f"`{ACCEPTANCE}`), the full margin accepts {share('full margin')}, the noise term alone "
+        f"{share('noise term alone (no hold term)')}, its heading-noise part alone "
+        f"{share('heading-noise part alone')} and the hold term alone "
+        f"{share('hold term alone (no noise term)')}. Accepting {100 * r['goal_share']:g} % needs a "
+        f"margin of at most {r['largest_margin_over_delta_T_for_goal']:.4f} delta_T; the 3-sigma noise "
+        f"term is {noise:.4f} delta_T, its heading-noise part alone {heading:.4f} delta_T."
+    )
+
+
 def margin_edge() -> str:
     """Starts at the very edge of the robust window, from rest and at speed, and the launch probe
     (``scripts/margin_edge_starts.py``)."""
@@ -600,7 +622,34 @@ MAPS = {
     "khepera_experiment": "the Khepera experiment's kinematic twin, robust layer on",
     "khepera_experiment_physics": "the Khepera experiment on the MuJoCo robot, robust layer on",
     "khepera_experiment_physics_40": "the same at the size of issue 20's 20-minute target (30 s runs)",
+    "khepera_experiment_physics_40_mujoco41": "the `_40` map again with MuJoCo 4.1.0 (a side measurement)",
 }
+
+
+MAP_PAIR = ("khepera_experiment_physics_40", "khepera_experiment_physics_40_mujoco41")
+"""The same map made with the lock's MuJoCo and with 4.1.0."""
+
+
+def map_versions() -> str:
+    """Whether the map made with MuJoCo 4.1.0 equals the lock's, array by array."""
+    import numpy as np
+
+    a, b = (np.load(REPO / "reports" / "maps" / name / "map.npz") for name in MAP_PAIR)
+    same = [k for k in a.files if np.array_equal(a[k], b[k], equal_nan=True)]
+    differ = [k for k in a.files if k not in same]
+    va, vb = (json.loads((REPO / "reports" / "maps" / n / "map.json").read_text()) for n in MAP_PAIR)
+    made = [
+        f"MuJoCo {v['versions']['mujoco']}" if "versions" in v else "versions not recorded" for v in (va, vb)
+    ]
+    tail = (
+        f"; these differ: {', '.join(differ)}."
+        if differ
+        else (" (every start's contained share and median convergence time among them).")
+    )
+    return (
+        f"`{MAP_PAIR[1]}` ({made[1]}) against `{MAP_PAIR[0]}` ({made[0]}): "
+        f"{len(same)} of {len(a.files)} arrays of `map.npz` are equal{tail}"
+    )
 
 
 def maps() -> str:
@@ -789,6 +838,7 @@ REPORTS = (
     "reports/maps/khepera_experiment/map.json",
     "reports/maps/khepera_experiment_physics/map.json",
     "reports/maps/khepera_experiment_physics_40/map.json",
+    "reports/maps/khepera_experiment_physics_40_mujoco41/map.json",
     JUDGED,
     MAIN,
     LONG,
@@ -796,6 +846,7 @@ REPORTS = (
     MARGIN,
     *MARGIN_PRESETS.values(),
     EDGE,
+    ACCEPTANCE,
     "reports/cbf_tuning.json",
     "sweeps/results/compare_cbf_feasible/report.json",
     "sweeps/results/compare_cbf_uniform/report.json",
@@ -903,6 +954,8 @@ BLOCKS = {
     "margin-evidence": margin_evidence,
     "margin-paired": margin_paired,
     "margin-edge": margin_edge,
+    "margin-acceptance": margin_acceptance,
+    "map-versions": map_versions,
     "headline": headline,
     "map-breach": map_breach,
     "cbf-comparison": cbf_comparison,

@@ -219,7 +219,7 @@ def chunk_plant(plan: MapPlan, start: int, stop: int, params, nthread: int | Non
                 sensors=dataclasses.replace(base.sensors, seed=int(seed)),
             )
         )
-    return PhysicsArcs(runs) if nthread is None else PhysicsArcs(runs, nthread)
+    return PhysicsArcs(runs, nthread)
 
 
 def map_chunk(

@@ -64,12 +64,17 @@ def _check_workers(workers: int) -> int:
     return checked
 
 
+def in_process(workers: int, items: Sequence[Any]) -> bool:
+    """Whether :func:`_mapped` runs ``items`` in this process (one worker or one item)."""
+    return workers == 1 or len(items) <= 1
+
+
 @contextmanager
 def _mapped(function: Callable[[Any], Any], items: Sequence[Any], workers: int) -> Iterator[Iterator[Any]]:
     """``function`` of each item: in this process (one worker or item), else in a ``spawn``
     pool, in completion order; leaving the block cancels what has not started, and leaving
     it on an exception (Ctrl-C) also ends the tasks in progress at once."""
-    if workers == 1 or len(items) <= 1:
+    if in_process(workers, items):
         yield (function(item) for item in items)
         return
     with ignoring_interrupts():
@@ -201,7 +206,7 @@ class BatchExecutor:
         """Yield an iterator of result rows, a chunk at a time."""
         chunks = chunk_tasks(tasks, self.workers)
         run = run_chunk_tasks
-        if self.workers == 1 or len(chunks) <= 1:
+        if in_process(self.workers, chunks):
             from geofence_mujoco.physics.batch_plant import ALL_CPUS
 
             run = functools.partial(run_chunk_tasks, nthread=ALL_CPUS)

@@ -210,8 +210,7 @@ def _simulate_shape(
     if chunk.arena is not None:
         from geofence_mujoco.sweep.batch.physics import PhysicsArcs
 
-        scenarios = [r.scenario for r in runs]
-        plant = PhysicsArcs(scenarios) if nthread is None else PhysicsArcs(scenarios, nthread)
+        plant = PhysicsArcs([r.scenario for r in runs], nthread)
     res = run_chunk(shape, stack_params(runs), seeds, prealign, [r.shared.law for r in runs], plant)
     share = res.wall_time_s / len(runs)
     redo = res.failed | aliased(res, shape)

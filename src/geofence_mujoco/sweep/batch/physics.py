@@ -25,11 +25,12 @@ class PhysicsArcs:
 
     Args:
         scenarios: the chunk's runs, in the kernel's order.
-        nthread: the batch's C threads (``batch_plant.ALL_CPUS``: all CPUs).
+        nthread: the batch's C threads (``batch_plant.ALL_CPUS``: all CPUs; None: one, as in a
+            worker process).
     """
 
-    def __init__(self, scenarios: Sequence[Scenario], nthread: int = BATCH_THREADS) -> None:
-        self.plant = BatchPhysicsPlant(scenarios, nthread)
+    def __init__(self, scenarios: Sequence[Scenario], nthread: int | None = None) -> None:
+        self.plant = BatchPhysicsPlant(scenarios, BATCH_THREADS if nthread is None else nthread)
 
     def start(self, state: LoopState) -> None:
         """The pose site's start poses (the robot as ``PhysicsPlant`` places it)."""

@@ -1,0 +1,108 @@
+"""What share of the evidence's paper-feasible starts each part of the margin costs.
+
+The robust layer accepts a start when |E(0)| < delta' = delta_T - (hold + noise + latency).
+This script replans ``sweeps/margin_evidence.yaml`` (the same seed, so the same paired starts
+as ``sweeps/results/margin_evidence``), takes its robust runs (every paper-feasible start,
+accepted or refused), and counts the starts each margin would accept, with each run's own
+scenario and margin terms:
+
+* the full margin (what the sweep accepted; checked against its results);
+* the noise term alone (no hold term);
+* the heading-noise part alone: the 3-sigma allowance for the heading noise by itself,
+  |sigma| s_theta, which no evaluation of the bounds changes. A local (reachable-set)
+  evaluation acts on the hold term's rate bounds and on the Lipschitz bound of the position
+  noise, so this is the most any local margin could accept;
+* the hold term alone;
+* none.
+
+It also finds the largest margin, as a share of delta_T, that would still accept the issue's
+goal share of the starts:
+
+    python scripts/margin_acceptance.py reports/margin_acceptance.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from geofence_mujoco.loop.assembly import make_law, robust_setup, start_pose
+from geofence_mujoco.provenance import versions
+from geofence_mujoco.sweep.plan import plan_sweep
+from geofence_mujoco.sweep.spec import load_sweep
+
+REPO = Path(__file__).resolve().parents[1]
+SWEEP = REPO / "sweeps" / "margin_evidence.yaml"
+RESULTS = REPO / "sweeps" / "results" / "margin_evidence" / "results.parquet"
+GOAL_SHARE = 0.95
+"""Share of paper-feasible starts issue 19 asks the robust layer to accept [-]."""
+MARGINS = {
+    "full margin": lambda m: m.total,
+    "noise term alone (no hold term)": lambda m: m.noise + m.latency,
+    "heading-noise part alone": lambda m: math.sqrt(m.noise * m.noise_heading) + m.latency,
+    "hold term alone (no noise term)": lambda m: m.hold + m.latency,
+    "no margin": lambda m: 0.0,
+}
+"""Each counted margin from a run's ``MarginTerms``. ``noise_heading`` is the heading's share of
+the noise term's variance times the term, so sqrt(noise x noise_heading) is the 3-sigma term
+of the heading noise alone."""
+
+
+def robust_starts() -> tuple[np.ndarray, dict[str, np.ndarray], list[int]]:
+    """|E(0)| / delta_T of each robust run of the plan, each margin / delta_T, and the run indices."""
+    plan = plan_sweep(load_sweep(SWEEP))
+    runs = [r for r in plan.runs if r.scenario.controller.robust.enabled]
+    ratio = np.empty(len(runs))
+    margins = {name: np.empty(len(runs)) for name in MARGINS}
+    for i, run in enumerate(runs):
+        law, terms = make_law(run.scenario), robust_setup(run.scenario).margin
+        ratio[i] = abs(complex(law.transformed_state(*start_pose(run.scenario)).error)) / law.delta_T
+        for name, margin_of in MARGINS.items():
+            margins[name][i] = margin_of(terms) / law.delta_T
+    return ratio, margins, [r.index for r in runs]
+
+
+def largest_margin_for(ratio: np.ndarray, share: float) -> float:
+    """The largest margin / delta_T that still accepts at least ``share`` of the starts."""
+    return float(1.0 - np.quantile(ratio, share, method="higher"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", type=Path, help="report JSON to write")
+    args = parser.parse_args(argv)
+    ratio, margins, indices = robust_starts()
+    if not np.all(ratio < 1.0):
+        raise SystemExit("a robust run's start is not paper-feasible: the sweep's plan changed")
+    counts = {name: int(np.sum(ratio < 1.0 - m)) for name, m in margins.items()}
+    frame = pd.read_parquet(RESULTS).set_index("run")
+    ran = int((frame.loc[indices, "outcome"] != "infeasible").sum())
+    if counts["full margin"] != ran:
+        raise SystemExit(
+            f"the full margin accepts {counts['full margin']} starts; the sweep's results ran {ran}"
+        )
+    report = {
+        "sweep": str(SWEEP.relative_to(REPO)),
+        "results": str(RESULTS.relative_to(REPO)),
+        "n_starts": len(indices),
+        "accepted": counts,
+        "goal_share": GOAL_SHARE,
+        "largest_margin_over_delta_T_for_goal": largest_margin_for(ratio, GOAL_SHARE),
+        "margin_over_delta_T": {name: [float(m.min()), float(m.max())] for name, m in margins.items()},
+        "versions": versions(),
+    }
+    args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    for name, n in counts.items():
+        print(f"{name:34s} {n}/{len(indices)} ({100 * n / len(indices):.1f} %)")
+    largest = report["largest_margin_over_delta_T_for_goal"]
+    print(f"largest margin accepting {100 * GOAL_SHARE:g} %: {largest:.4f} delta_T")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
