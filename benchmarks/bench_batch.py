@@ -19,12 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import time
 from pathlib import Path
 
-from geofence_mujoco.provenance import versions
+from geofence_mujoco.provenance import machine, versions
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask
 from geofence_mujoco.sweep.executors import BatchExecutor, LocalExecutor
 from geofence_mujoco.sweep.plan import plan_sweep
@@ -101,7 +99,7 @@ def main() -> None:
         "benchmark": "bench_batch",
         "sweep": str(SWEEP.relative_to(REPO)),
         "overrides": overrides,
-        "machine": f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
+        "machine": machine(),
         "runs": len(plan.runs),
         "runs_executed": len(tasks),
         "control_steps_per_run": n_steps,

@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
@@ -25,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 
 from geofence_mujoco.envs import GeofenceEnv, GeofenceShield
-from geofence_mujoco.provenance import versions
+from geofence_mujoco.provenance import machine, versions
 from geofence_mujoco.runs.runner import make_plant
 
 REPO = Path(__file__).resolve().parents[1]
@@ -85,7 +84,7 @@ def main() -> None:
         "shielded_step_us_per_step": 1e6 * min(shield) / args.steps,
         "shielded_ratio": min(shield) / min(bare),
         "target_ratio": TARGET_RATIO,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "machine": machine(),
     }
     print(f"scenario          {env.scenario.name}, {args.steps} control steps, best of {args.repeats}")
     print(f"bare plant step   {result['bare_us_per_step']:.1f} us  (plant.apply + plant.advance)")

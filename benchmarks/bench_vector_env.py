@@ -18,14 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import time
 from pathlib import Path
 
 import numpy as np
 
 from geofence_mujoco.envs import GeofenceEnv, GeofenceVectorEnv
-from geofence_mujoco.provenance import versions
+from geofence_mujoco.provenance import machine, versions
 
 REPO = Path(__file__).resolve().parents[1]
 TARGET_RATIO = 0.5
@@ -85,7 +84,7 @@ def main() -> None:
         "bare_batch_us_per_env_1_thread": us["bare_1_thread"],
         "ratio_floor_1_thread": us["bare_1_thread"] / us["single"],
         "target_ratio": TARGET_RATIO,
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "machine": machine(),
     }
     print(f"scenario               {single.scenario.name}, {args.steps} steps, best of {args.repeats}")
     print(f"single env.step        {us['single']:.1f} us")

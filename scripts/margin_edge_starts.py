@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from geofence_mujoco.config.loading import load_scenario
-from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.core.wheels import WheelCommand
+from geofence_mujoco.core.feasibility import heading_window, wrap_angle
+from geofence_mujoco.core.wheels import WheelCommand, wheel_speeds
 from geofence_mujoco.errors import InfeasibleStartError
 from geofence_mujoco.loop.assembly import make_law, ramp_accel_mps2, robust_parts, scenario_plant_facts
 from geofence_mujoco.physics.backend import PhysicsPlant
@@ -100,25 +100,26 @@ def launch_probe(speed_mps: float, curvature_per_m: float) -> dict:
     separation = scenario.robot.dimensions.wheel_separation_m
     plant = PhysicsPlant(scenario)
     dt = scenario.control_period_s
+    sign = math.copysign(1.0, curvature_per_m or 1.0)
     heading0 = plant.pose()[2]
     commanded, previous, unwrapped, worst = heading0, heading0, heading0, 0.0
     for k in range(round(PROBE_DURATION_S / dt)):
         v = min(speed_mps, accel * (k + 1) * dt)
         omega = curvature_per_m * v
-        plant.apply(WheelCommand(v - 0.5 * omega * separation, v + 0.5 * omega * separation, False))
+        plant.apply(WheelCommand(*wheel_speeds(v, omega, separation), False))
         plant.advance(dt)
         commanded += omega * dt
         heading = plant.pose()[2]
-        unwrapped += math.remainder(heading - previous, 2.0 * math.pi)
+        unwrapped += wrap_angle(heading - previous)
         previous = heading
-        worst = max(worst, math.copysign(1.0, curvature_per_m or 1.0) * (commanded - unwrapped))
+        worst = max(worst, sign * (commanded - unwrapped))
     return {
         "speed_mps": speed_mps,
         "curvature_per_m": curvature_per_m,
         "ramp_accel_mps2": accel,
         "duration_s": PROBE_DURATION_S,
         "max_heading_deficit_rad": worst,
-        "final_heading_deficit_rad": math.copysign(1.0, curvature_per_m or 1.0) * (commanded - unwrapped),
+        "final_heading_deficit_rad": sign * (commanded - unwrapped),
     }
 
 

@@ -78,6 +78,16 @@ def compare(tasks: list[RunTask]) -> tuple[list[dict], dict[int, dict]]:
     return local, rows
 
 
+def assert_rows_agree(tasks: list[RunTask], at_least: int) -> tuple[list[dict], dict[int, dict]]:
+    """At least ``at_least`` local rows, each equal to its batch row (within :data:`PHYSICS_TOL_M`
+    in the float columns); the rows, as :func:`compare` returns them."""
+    local, rows = compare(tasks)
+    assert len(local) >= at_least
+    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
+    assert not {k: v for k, v in mismatches.items() if v}
+    return local, rows
+
+
 MIXED_SWEEP = {
     "name": "physics-equality",
     "base": "base.yaml",
@@ -113,10 +123,7 @@ def test_the_batch_plant_follows_the_scalar_plant_bit_for_bit():
 
 def test_physics_rows_equal_local_rows_with_noise_latency_saturation_roots_directions(tmp_path):
     tasks = planned(tmp_path, MIXED_SWEEP, physics_base(2.0, PRESET_ROBOTS["khepera4"]))
-    local, rows = compare(tasks)
-    assert len(local) >= 24
-    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
-    assert not {k: v for k, v in mismatches.items() if v}
+    local, rows = assert_rows_agree(tasks, at_least=24)
     scenarios = {t.index: t.scenario for t in tasks}
     ran = [scenarios[row["run"]] for row in local]
     assert {s.sensors.latency_steps for s in ran} == {0, 1, 2}
@@ -163,10 +170,7 @@ def test_physics_and_kinematic_runs_go_to_separate_chunks():
 def test_physics_rows_equal_local_rows_for_each_preset(tmp_path, preset):
     sweep = {**MIXED_SWEEP, "samples": 6}
     tasks = planned(tmp_path, sweep, physics_base(3.0, PRESET_ROBOTS[preset]))
-    local, rows = compare(tasks)
-    assert len(local) >= 12
-    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
-    assert not {k: v for k, v in mismatches.items() if v}
+    assert_rows_agree(tasks, at_least=12)
 
 
 @pytest.mark.slow
@@ -178,10 +182,7 @@ def test_physics_rows_equal_local_rows_on_geometry_in_general_position(tmp_path)
     tasks = planned(tmp_path, sweep, base)
     frames = {t.scenario.law_geometry.frame for t in tasks}
     assert all(f.rotation_rad != 0.0 and f.origin != 0.0 and f.scale_m != 1.0 for f in frames)
-    local, rows = compare(tasks)
-    assert len(local) >= 12
-    mismatches = {row["run"]: differences(row, rows[row["run"]], PHYSICS_TOL_M) for row in local}
-    assert not {k: v for k, v in mismatches.items() if v}
+    assert_rows_agree(tasks, at_least=12)
 
 
 @pytest.mark.slow
