@@ -721,8 +721,12 @@ BATCH_PHYSICS_RESULTS = (
     "benchmarks/results/batch_physics_mujoco41.json",
 )
 """``bench_batch_physics.py`` results: the lock's MuJoCo, and the side measurement with 4.1.0."""
-VECTOR_ENV_RESULTS = ("benchmarks/results/vector_env.json", "benchmarks/results/vector_env_mujoco41.json")
-"""``bench_vector_env.py`` results, as above."""
+VECTOR_ENV_RESULTS = (
+    "benchmarks/results/vector_env.json",
+    "benchmarks/results/vector_env_64.json",
+    "benchmarks/results/vector_env_mujoco41.json",
+)
+"""``bench_vector_env.py`` results, as above (``_64``: ``--envs 64 --steps 200``)."""
 
 
 def _batch_physics_rows(b: dict, name: str) -> list[tuple[str, str, str]]:

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 import pytest
 
 from conftest import scenario_dict
 from geofence_mujoco.config.loading import parse_scenario
 from geofence_mujoco.core.feasibility import wrap_angle
-from geofence_mujoco.physics.batch_plant import ALL_CPUS, BatchPhysicsPlant
+from geofence_mujoco.physics.backend import PhysicsPlant
+from geofence_mujoco.physics.batch_plant import ALL_CPUS, STATE_SPEC, BatchPhysicsPlant
 from geofence_mujoco.runs.runner import simulate
 from geofence_mujoco.sweep import batch
 from geofence_mujoco.sweep.execute import TIMING_COLUMNS, RunTask, run_chunk_tasks, run_task
@@ -119,6 +121,28 @@ def test_the_batch_plant_follows_the_scalar_plant_bit_for_bit():
         plant.apply(np.full(2, cols["v_left_mps"][k]), np.full(2, cols["v_right_mps"][k]))
         assert not plant.advance().any()
         x, y, heading = plant.pose()
+
+
+@pytest.mark.parametrize("at_speed", [False, True])
+def test_each_row_starts_in_its_own_scalar_plants_state(at_speed):
+    """The rows' start states are made one after another on one reused ``MjData``: each must
+    still be the state a fresh ``PhysicsPlant`` of its scenario starts in, bit for bit."""
+    raw = physics_base(1.0, {"speed": 0.5, "wheel_speed_limit": 0.814, "prealign": False})
+    raw.setdefault("physics", {})["start_at_speed"] = at_speed
+    starts = [(0.8, 0.1, 20.0), (-0.3, 0.6, -150.0), (0.2, -0.9, 95.0)]
+    scenarios = []
+    for x, y, heading_deg in starts:
+        raw["robot"]["start"] = {"x": x, "y": y, "heading_deg": heading_deg}
+        scenarios.append(parse_scenario(raw))
+    plant = BatchPhysicsPlant(scenarios)
+    x, y, heading = plant.start_pose()
+    for i, scenario in enumerate(scenarios):
+        scalar = PhysicsPlant(scenario)
+        state = np.empty(mujoco.mj_stateSize(scalar.model, STATE_SPEC))
+        mujoco.mj_getState(scalar.model, scalar.data, state, STATE_SPEC)
+        assert np.array_equal(plant.batch.state[i], state), i
+        assert (x[i], y[i], heading[i]) == scalar.pose(), i
+    assert len({tuple(plant.batch.state[i]) for i in range(len(starts))}) == len(starts)
 
 
 def test_physics_rows_equal_local_rows_with_noise_latency_saturation_roots_directions(tmp_path):

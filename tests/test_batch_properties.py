@@ -102,6 +102,22 @@ def test_transformed_state_is_the_laws(laws):
         assert close(t.heading_re[i], unit.real) and close(t.heading_im[i], unit.imag), i
 
 
+def test_the_laws_array_form_is_its_scalar_form_bit_for_bit(laws):
+    """``MobiusLaw.transformed_state`` of arrays (the vector env, the run log) gives each pose
+    exactly the bits it gives that pose alone, at the law's speed and at another."""
+    drawn, _, _, (x, y, h), rng = laws
+    fields = ("rho", "heading_unit", "error", "rho_speed", "chi_dot")
+    for i, law in enumerate(drawn[:60]):
+        xs, ys, hs = (v + rng.normal(0.0, 0.05 * law.geometry.orbit.radius_m, 40) for v in (x[i], y[i], h[i]))
+        for speed in (None, 0.37 * law.speed_mps):
+            arrays = law.transformed_state(xs, ys, hs, speed)
+            for j in range(xs.size):
+                one = law.transformed_state(float(xs[j]), float(ys[j]), float(hs[j]), speed)
+                for field in fields:
+                    ours, theirs = complex(getattr(arrays, field)[j]), complex(getattr(one, field))
+                    assert ours == theirs, (field, ours, theirs)
+
+
 def test_turn_rate_is_the_laws_omega_at_any_speed(laws):
     drawn, frame, terms, (x, y, h), rng = laws
     speed = np.array([law.speed_mps for law in drawn]) * rng.uniform(0.0, 2.0, N_LAWS)

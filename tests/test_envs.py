@@ -333,3 +333,35 @@ def test_the_shield_predicts_with_the_presets_drive_and_validates_before_trackin
     with pytest.raises(ConfigError, match="engage"):
         GeofenceShield(env, engage=0.0)
     assert not env._tracking
+
+
+@pytest.mark.parametrize("scenario", ["gym_khepera.yaml", "general_position_cw.yaml"])
+def test_the_array_forms_equal_the_scalar_ones_on_general_geometry(scenario):
+    """``observations``, ``step_infos``, ``exited`` and ``reward`` (what the vector env computes
+    for all its environments at once) give each pose the bits ``step`` gives it alone."""
+    env = GeofenceEnv(load_scenario(SCENARIOS / scenario))
+    env.reset(seed=3)
+    rng = np.random.default_rng(5)
+    fence = env.fence
+    radius = fence.radius_m * np.sqrt(rng.uniform(0.0, 1.3, 200))
+    angle = rng.uniform(-math.pi, math.pi, 200)
+    x = fence.center_xy_m[0] + radius * np.cos(angle)
+    y = fence.center_xy_m[1] + radius * np.sin(angle)
+    heading = rng.uniform(-math.pi, math.pi, 200)
+    saturated = rng.uniform(size=200) < 0.5
+    steps = rng.integers(0, env.max_episode_steps, 200)
+    omega = rng.uniform(-env.omega_max_radps, env.omega_max_radps, 200)
+    rows = env.observations(x, y, heading)
+    infos = env.step_infos(x, y, heading, saturated, steps)
+    exited = env.exited(infos["fence_margin_m"])
+    rewards = env.reward(rows[:, 4].astype(np.float64), omega)
+    assert exited.any() and not exited.all()
+    for j in range(200):
+        pose = (float(x[j]), float(y[j]), float(heading[j]))
+        env.measured_pose = pose
+        assert np.array_equal(rows[j], env._observation()), j
+        env._steps = int(steps[j])
+        info = env._info(*pose, saturated=bool(saturated[j]))
+        assert {key: column[j] for key, column in infos.items()} == info, j
+        assert exited[j] == env.exited(info["fence_margin_m"])
+        assert rewards[j] == env.reward(float(rows[j, 4]), float(omega[j]))

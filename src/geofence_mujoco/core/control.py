@@ -68,6 +68,13 @@ def _at_most(value, ceiling: float):
     return min(value, ceiling) if isinstance(value, float) else np.minimum(value, ceiling)
 
 
+def _complex(re: np.ndarray, im: np.ndarray) -> np.ndarray:
+    """The complex array re + i im, each part copied exactly."""
+    out = np.empty(np.broadcast_shapes(re.shape, im.shape), dtype=complex)
+    out.real, out.imag = re, im
+    return out
+
+
 def _sqrt(value):
     return math.sqrt(value) if isinstance(value, float) else np.sqrt(value)
 
@@ -179,6 +186,8 @@ class MobiusLaw:
         """
         g = self.geometry
         speed_std = self.speed_std if speed_mps is None else speed_mps / g.orbit.radius_m
+        if not all(isinstance(v, float) for v in (x_m, y_m, heading_rad)):
+            return self._transformed_arrays(x_m, y_m, heading_rad, speed_std)
         a = g.alpha
         z = g.frame.to_standard(x_m + 1j * y_m)
         theta_unit = _unit(g.frame.heading_to_standard(heading_rad))
@@ -190,6 +199,43 @@ class MobiusLaw:
         rho_speed = abs(a * (1.0 - a * a)) * speed_std / d_abs2
         chi_dot = 2.0 * a * speed_std * (theta_unit * d.conjugate()).imag / d_abs2
         return TransformedState(rho, heading_unit, error, rho_speed, chi_dot)
+
+    def _transformed_arrays(self, x_m, y_m, heading_rad, speed_std: float) -> TransformedState:
+        """:meth:`transformed_state` of arrays, bit for bit what it computes for each pose alone.
+
+        numpy's complex ufuncs may round a product differently from Python's complex type (a
+        fused multiply-add in a vectorised loop). So the same complex arithmetic is written
+        out in reals, in CPython's order: (a + ib)(c + id) = (ac - bd) + i(ad + bc), a real
+        operand taken as complex(r, 0), and division by a real dividing each part.
+        """
+        g = self.geometry
+        frame = g.frame
+        a, sign, sigma = g.alpha, g.sign_delta, self.sigma
+        factor = frame._to_standard_factor
+        x, y, heading = (np.asarray(v, dtype=float) for v in (x_m, y_m, heading_rad))
+        px, py = x - frame.origin.real, y - frame.origin.imag
+        z_re = px * factor.real - py * factor.imag
+        z_im = px * factor.imag + py * factor.real
+        theta = heading - frame.rotation_rad
+        t_re, t_im = np.cos(theta), np.sin(theta)
+        d_re, d_im = 1.0 + a * z_re, a * z_im
+        d_abs2 = np.maximum(d_re * d_re + d_im * d_im, POLE_GUARD)
+        p_re, p_im = a * (z_re + a), a * z_im
+        rho_re = (p_re * d_re - p_im * -d_im) / d_abs2
+        rho_im = (p_re * -d_im + p_im * d_re) / d_abs2
+        c_re, c_im = sign * d_re, sign * -d_im
+        c_re, c_im = c_re * d_re - c_im * -d_im, c_re * -d_im + c_im * d_re
+        h_re = (c_re * t_re - c_im * t_im) / d_abs2
+        h_im = (c_re * t_im + c_im * t_re) / d_abs2
+        rho_speed = abs(a * (1.0 - a * a)) * speed_std / d_abs2
+        chi_dot = 2.0 * a * speed_std * (t_re * -d_im + t_im * d_re) / d_abs2
+        return TransformedState(
+            _complex(rho_re, rho_im),
+            _complex(h_re, h_im),
+            _complex(rho_re - sigma * h_im, rho_im + sigma * h_re),
+            rho_speed,
+            chi_dot,
+        )
 
     def _transformed_turn_rate(
         self, rho, heading_unit, error, rho_speed

@@ -357,19 +357,44 @@ class GeofenceEnv(gym.Env):
         """The step's result once the plant has held ``command`` for one control period: the
         measurement, observation, reward, termination, truncation and ``info`` (the second
         half of ``step``; :class:`~geofence_mujoco.envs.GeofenceVectorEnv` moves the plants of
-        all its environments in between)."""
+        all its environments in between and computes the same result for all of them at once
+        with :meth:`observations` and :meth:`step_infos`)."""
+        x, y, heading = self.observe_step()
+        info = self._info(x, y, heading, saturated=command.saturated)
+        terminated = bool(self.exited(info["fence_margin_m"]))
+        truncated = self.steps >= self.max_episode_steps
+        self.end_step(terminated, truncated)
+        obs = self._observation()
+        reward = self.reward(float(obs[4]), self._twist[1])
+        return obs, reward, terminated, truncated, info
+
+    def observe_step(self) -> tuple[float, float, float]:
+        """Count the step the plant has just made, take its true pose and measure it (the
+        tracked controller evaluated on the measurement); return the true pose."""
         self._steps += 1
         pose = self._plant.pose()
         self._trail.append(pose[:2])
         self._measure(pose)
-        info = self._info(*pose, saturated=command.saturated)
-        terminated = self.terminate_on_exit and info["fence_margin_m"] < -self._body_radius_m
-        truncated = self._steps >= self.max_episode_steps
+        return pose
+
+    def end_step(self, terminated: bool, truncated: bool) -> None:
+        """Note whether the step just observed ended the episode."""
         self._episode_over = bool(terminated or truncated)
-        obs = self._observation()
-        omega = self._twist[1]
-        reward = -abs(float(obs[4])) - TURN_PENALTY * (omega / self.omega_max_radps) ** 2
-        return obs, reward, terminated, truncated, info
+
+    @property
+    def steps(self) -> int:
+        """Control steps of the current episode so far."""
+        return self._steps
+
+    def exited(self, fence_margin_m):
+        """Whether a true fence margin (a number or an array) ends the episode: with
+        ``terminate_on_exit``, the robot's body is wholly outside the fence."""
+        return (fence_margin_m < -self._body_radius_m) & self.terminate_on_exit
+
+    def reward(self, orbit_error_m, omega_radps):
+        """-|orbit error| - :data:`TURN_PENALTY` (omega / omega_max)^2, of numbers or arrays."""
+        turn = omega_radps / self.omega_max_radps
+        return -abs(orbit_error_m) - TURN_PENALTY * (turn * turn)
 
     @property
     def plant(self):
@@ -390,11 +415,10 @@ class GeofenceEnv(gym.Env):
         self.encoder_twist = body_twist(*encoder_speeds, self.wheel_separation_m)
         if self._controller is not None:
             self._law_command = self._controller.command(self.measured_pose, encoder_speeds)
-        self._measured_state = self.law.transformed_state(*self.measured_pose)
 
     def _observation(self) -> np.ndarray:
         xm, ym, hm = self.measured_pose
-        error = complex(self._measured_state.error)
+        error = complex(self.law.transformed_state(xm, ym, hm).error)
         return np.array(
             [
                 xm,
@@ -410,15 +434,57 @@ class GeofenceEnv(gym.Env):
             dtype=np.float32,
         )
 
+    def observations(self, x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray) -> np.ndarray:
+        """:meth:`_observation` of many measured poses at once, one row each.
+
+        Equal to it bit for bit except in the three E columns, which numpy's vectorised
+        complex arithmetic can round differently from Python's in the last bit of a float64
+        (``test_the_array_forms_equal_the_scalar_ones_on_general_geometry``).
+        """
+        error = self.law.transformed_state(x_m, y_m, heading_rad).error
+        e_re, e_im = error.real, error.imag
+        columns = (
+            x_m,
+            y_m,
+            np.cos(heading_rad),
+            np.sin(heading_rad),
+            np.hypot(x_m - self._orbit_center.real, y_m - self._orbit_center.imag) - self._orbit_radius_m,
+            self.fence.margin(x_m + 1j * y_m),
+            e_re,
+            e_im,
+            np.hypot(e_re, e_im) / self.delta_T,
+        )
+        return np.stack(columns, axis=1).astype(np.float32)
+
     def _info(self, x: float, y: float, heading: float, *, saturated: bool) -> dict[str, Any]:
         margin = float(self.fence.margin(complex(x, y)))
         error = complex(self.law.transformed_state(x, y, heading).error)
         return {
-            "cost": 0.0 if margin > 0.0 else 1.0,
+            "cost": 1.0 - (margin > 0.0),
             "fence_margin_m": margin,
             "E_over_delta_T": abs(error) / self.delta_T,
             "saturated": bool(saturated),
             "t_s": self._steps * self.dt_s,
+        }
+
+    def step_infos(
+        self,
+        x_m: np.ndarray,
+        y_m: np.ndarray,
+        heading_rad: np.ndarray,
+        saturated: np.ndarray,
+        steps: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        """:meth:`_info` of many true poses at once, as arrays by key (``E_over_delta_T`` as
+        in :meth:`observations`; the rest bit for bit)."""
+        margin = self.fence.margin(x_m + 1j * y_m)
+        error = self.law.transformed_state(x_m, y_m, heading_rad).error
+        return {
+            "cost": 1.0 - (margin > 0.0),
+            "fence_margin_m": margin,
+            "E_over_delta_T": np.hypot(error.real, error.imag) / self.delta_T,
+            "saturated": np.asarray(saturated, dtype=bool),
+            "t_s": steps * self.dt_s,
         }
 
     # --- what the shield reads ------------------------------------------------------------

@@ -2,17 +2,23 @@
 
 :class:`GeofenceVectorEnv` is ``gymnasium.make_vec(ENV_ID, num_envs=N)``: N
 :class:`~geofence_mujoco.envs.GeofenceEnv` episodes whose plants are the rows of one
-:class:`~geofence_mujoco.physics.batch_plant.BatchPhysicsPlant`. Everything but the physics is
-the single environment's own code, run per environment: each sub-environment draws its start
-and sensor seed from its own generator, maps and saturates its action
-(:meth:`GeofenceEnv.command_for`), records what was sent (:meth:`GeofenceEnv.record_sent`),
-and after the batch has stepped all rows once measures, observes and scores the step
-(:meth:`GeofenceEnv.finish_step`). A reset builds the sub-environment's fresh scalar
-``PhysicsPlant`` at its new start, as ``GeofenceEnv.reset`` does, and copies its state into
-that environment's row (:meth:`BatchPhysicsPlant.restart_run`), leaving the other rows alone.
-``mujoco.batch`` steps each row bit for bit as ``mj_step`` steps one ``MjData``, so with the
-same seeds and actions the observations, rewards, terminations, truncations and ``infos``
-equal those of ``gymnasium.vector.SyncVectorEnv`` over N ``GeofenceEnv`` exactly.
+:class:`~geofence_mujoco.physics.batch_plant.BatchPhysicsPlant`. What each environment keeps
+of its own is the single environment's code, run per environment: each sub-environment draws
+its start and sensor seed from its own generator, maps and saturates its action
+(:meth:`GeofenceEnv.command_for`), records what was sent (:meth:`GeofenceEnv.record_sent`) and,
+after the batch has stepped all rows once, counts and measures its step
+(:meth:`GeofenceEnv.observe_step`: the sensor, the encoders, the tracked controller). The
+observations, rewards, terminations and infos of all environments are then computed at once
+by the array forms of the single environment's own methods (:meth:`GeofenceEnv.observations`,
+:meth:`~GeofenceEnv.step_infos`, :meth:`~GeofenceEnv.exited`, :meth:`~GeofenceEnv.reward`),
+which give each pose the bits the scalar ones give it: the law's array form is its scalar
+arithmetic written out in reals (``MobiusLaw.transformed_state``). A reset builds the
+sub-environment's fresh scalar ``PhysicsPlant`` at its new start, as ``GeofenceEnv.reset``
+does, and copies its state into that environment's row (:meth:`BatchPhysicsPlant.restart_run`),
+leaving the other rows alone. ``mujoco.batch`` steps each row bit for bit as ``mj_step`` steps
+one ``MjData``, so with the same seeds and actions the observations, rewards, terminations,
+truncations and ``infos`` equal those of ``gymnasium.vector.SyncVectorEnv`` over N
+``GeofenceEnv`` exactly.
 
 Autoreset follows Gymnasium 1.x's default, ``AutoresetMode.NEXT_STEP``: the step after one
 that terminated or truncated resets that environment (unseeded: its generator goes on), its
@@ -40,9 +46,6 @@ from geofence_mujoco.config.schema import Scenario
 from geofence_mujoco.envs.geofence_env import GeofenceEnv, resolve_scenario
 from geofence_mujoco.errors import ConfigError, SimulationError
 from geofence_mujoco.physics.batch_plant import BATCH_THREADS, BatchPhysicsPlant
-
-PLAIN_INFO_TYPES = (float, bool, int)
-"""Info value types that ``VectorEnv._add_info`` gathers into an array of that type."""
 
 
 class BatchRow:
@@ -184,55 +187,63 @@ class GeofenceVectorEnv(VectorEnv):
         if actions.shape[:1] != (n,):
             raise ConfigError("actions", actions.shape, f"must have one row per environment ({n})")
         stepping = ~self.autoreset_pending
-        commands = {i: self.envs[i].command_for(actions[i]) for i in np.flatnonzero(stepping)}
+        envs = self.envs
+        moving = np.flatnonzero(stepping)
+        commands = [envs[i].command_for(actions[i]) for i in moving]
+        v_left, v_right = np.zeros(n), np.zeros(n)
+        for i, command in zip(moving, commands, strict=True):
+            envs[i].record_sent(command)
+            v_left[i], v_right[i] = command.v_left_mps, command.v_right_mps
+        resets = {int(i): self._reset_env(i) for i in np.flatnonzero(~stepping)}
         rewards = np.zeros(n, dtype=np.float64)
         terminations = np.zeros(n, dtype=np.bool_)
         truncations = np.zeros(n, dtype=np.bool_)
-        v_left, v_right = np.zeros(n), np.zeros(n)
-        results: dict[int, tuple] = {}
-        for i in range(n):
-            if i in commands:
-                command = commands[i]
-                self.envs[i].record_sent(command)
-                v_left[i], v_right[i] = command.v_left_mps, command.v_right_mps
-            else:
-                results[i] = self._reset_env(i)
+        infos: dict[str, Any] = {}
         if commands:
             self.physics.apply(v_left, v_right, stepping)
             failed = self.physics.advance(stepping)
             if failed.any():
-                envs = np.flatnonzero(failed).tolist()
+                failing = np.flatnonzero(failed).tolist()
                 raise SimulationError(
-                    f"the physics of environment(s) {envs} failed in this step; step a GeofenceEnv "
+                    f"the physics of environment(s) {failing} failed in this step; step a GeofenceEnv "
                     "with the same seed and actions for the message"
                 )
-        env_infos = []
-        for i in range(n):
-            if i in commands:
-                obs, rewards[i], terminations[i], truncations[i], info = self.envs[i].finish_step(commands[i])
-            else:
-                obs, info = results[i]
+            infos = self._finish_steps(moving, commands, rewards, terminations, truncations)
+        for i, (obs, info) in resets.items():
             self._observations[i] = obs
-            env_infos.append(info)
+            infos = self._add_info(infos, info, i)
         self.autoreset_pending = terminations | truncations
-        return self._observations.copy(), rewards, terminations, truncations, self._batched_infos(env_infos)
+        return self._observations.copy(), rewards, terminations, truncations, infos
 
-    def _batched_infos(self, env_infos: list[dict[str, Any]]) -> dict[str, Any]:
-        """Every environment's ``info`` as ``VectorEnv._add_info`` gathers them, built key by
-        key where all hold the same keys of plain numbers (every step here; a sixth of a
-        step's time saved), else by ``_add_info`` itself."""
-        keys = env_infos[0].keys()
-        plain = all(type(v) in PLAIN_INFO_TYPES for v in env_infos[0].values())
-        if not (plain and all(info.keys() == keys for info in env_infos)):
-            infos: dict[str, Any] = {}
-            for i, info in enumerate(env_infos):
-                infos = self._add_info(infos, info, i)
-            return infos
-        infos = {}
-        everyone = np.ones(self.num_envs, dtype=np.bool_)
-        for key, first in env_infos[0].items():
-            infos[key] = np.array([info[key] for info in env_infos], dtype=type(first))
-            infos[f"_{key}"] = everyone.copy()
+    def _finish_steps(self, moving, commands, rewards, terminations, truncations) -> dict[str, Any]:
+        """``GeofenceEnv.finish_step`` of the environments ``moving`` (their plants moved), the
+        per-environment parts (measurement, step count) in each environment, the observations,
+        rewards, terminations and infos for all of them at once (``GeofenceEnv.observations``,
+        ``step_infos``). Fills the arrays and this step's rows of the observations; returns the
+        infos of those rows."""
+        envs, first = self.envs, self.envs[0]
+        stepped = [envs[i] for i in moving]
+        true = np.array([env.observe_step() for env in stepped]).T
+        measured = np.array([env.measured_pose for env in stepped]).T
+        omega = np.array([env.sent_twist[1] for env in stepped])
+        steps = np.array([env.steps for env in stepped], dtype=np.int64)
+        saturated = np.array([command.saturated for command in commands], dtype=bool)
+        obs = first.observations(*measured)
+        values = first.step_infos(*true, saturated, steps)
+        terminated = np.asarray(first.exited(values["fence_margin_m"]), dtype=bool)
+        truncated = steps >= first.max_episode_steps
+        for env, ended in zip(stepped, (terminated | truncated).tolist(), strict=True):
+            env.end_step(ended, False)
+        self._observations[moving] = obs
+        rewards[moving] = first.reward(obs[:, 4].astype(np.float64), omega)
+        terminations[moving], truncations[moving] = terminated, truncated
+        mask = np.zeros(self.num_envs, dtype=np.bool_)
+        mask[moving] = True
+        infos: dict[str, Any] = {}
+        for key, column in values.items():
+            full = np.zeros(self.num_envs, dtype=column.dtype)
+            full[moving] = column
+            infos[key], infos[f"_{key}"] = full, mask.copy()
         return infos
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -129,6 +129,11 @@ def _compiled_arena(spec: ArenaSpec) -> mujoco.MjModel:
     return compile_physics(spec).model.ptr
 
 
+def compiled_model(scenario: Scenario) -> mujoco.MjModel:
+    """The compiled arena runs of ``scenario`` share (:func:`model_spec`; cached per process)."""
+    return _compiled_arena(model_spec(scenario))
+
+
 def _place(
     model: mujoco.MjModel, data: mujoco.MjData, root_joint: str, x_m: float, y_m: float, heading_rad: float
 ) -> None:
@@ -136,6 +141,37 @@ def _place(
     adr = int(model.joint(root_joint).qposadr[0])
     data.qpos[adr : adr + 2] = x_m, y_m
     data.qpos[adr + 3 : adr + 7] = math.cos(heading_rad / 2.0), 0.0, 0.0, math.sin(heading_rad / 2.0)
+
+
+def site_pose(data: mujoco.MjData, site: int) -> tuple[float, float, float]:
+    """(x, y, heading) of site ``site`` in ``data`` (computed kinematics) [m, m, rad]."""
+    pos, rot = data.site_xpos[site], data.site_xmat[site]
+    return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+
+
+def set_start_state(
+    model: mujoco.MjModel, data: mujoco.MjData, names: ArenaNames, ix: ArenaIndices, scenario: Scenario
+) -> None:
+    """Put ``data`` in the state a run of ``scenario`` starts from: reset, the robot placed at
+    its start pose, kinematics computed, and with ``physics.start_at_speed`` rolling at the
+    robot's speed (body velocity along the heading, wheels spinning at their command).
+
+    ``data`` may be used: the reset makes the state what a fresh ``MjData`` gets, so one
+    ``MjData`` serves many starts (:class:`~.batch_plant.BatchPhysicsPlant`).
+    """
+    mujoco.mj_resetData(model, data)
+    x_m, y_m, heading_rad = start_pose(scenario)
+    _place(model, data, names.root_joint, x_m, y_m, heading_rad)
+    mujoco.mj_forward(model, data)
+    if not scenario.physics.start_at_speed:
+        return
+    speed_mps = scenario.robot.speed
+    _, _, heading = site_pose(data, ix.pose_site)
+    data.qvel[ix.root_dof : ix.root_dof + 2] = speed_mps * math.cos(heading), speed_mps * math.sin(heading)
+    spin = speed_mps / scenario.robot.dimensions.wheel_radius_m
+    data.qvel[ix.left_wheel_dof] = data.qvel[ix.right_wheel_dof] = spin
+    data.ctrl[ix.left_actuator] = data.ctrl[ix.right_actuator] = spin
+    mujoco.mj_forward(model, data)
 
 
 class PhysicsPlant:
@@ -155,18 +191,16 @@ class PhysicsPlant:
     """
 
     def __init__(self, scenario: Scenario) -> None:
-        spec = arena_spec(scenario)
-        self.model = _compiled_arena(model_spec(scenario))
+        self.model = compiled_model(scenario)
         self.data = mujoco.MjData(self.model)
-        self.names = n = arena_names(spec.preset)
-        _place(self.model, self.data, n.root_joint, spec.start_x_m, spec.start_y_m, spec.start_heading_rad)
-        mujoco.mj_forward(self.model, self.data)
+        self.names = n = arena_names(scenario.robot.preset)
+        self.indices = ix = arena_indices(self.model, n)
+        set_start_state(self.model, self.data, n, ix, scenario)
         self.warnings: list[str] = []
         self._radius_m = scenario.robot.dimensions.wheel_radius_m
         self._substeps = substeps(scenario)
         self._period_s = self._substeps * scenario.physics.timestep
         self._steps = 0
-        self.indices = ix = arena_indices(self.model, n)
         self._chassis = ix.chassis_body
         self._wheels = {"left": ix.left_wheel_body, "right": ix.right_wheel_body}
         self._lift_limit_m = WHEEL_LIFT_SHARE * self._radius_m
@@ -175,24 +209,10 @@ class PhysicsPlant:
         self._dof_left, self._dof_right = ix.left_wheel_dof, ix.right_wheel_dof
         self._separation_m = scenario.robot.dimensions.wheel_separation_m
         self._turn_at_first_command = scenario.physics.start_at_speed
-        if scenario.physics.start_at_speed:
-            self._start_rolling(scenario.robot.speed)
-
-    def _start_rolling(self, speed_mps: float) -> None:
-        """Give the robot its forward speed at t = 0: body velocity and wheel spin."""
-        _, _, heading = self.pose()
-        root_dof = int(self.model.joint(self.names.root_joint).dofadr[0])
-        self.data.qvel[root_dof : root_dof + 2] = speed_mps * math.cos(heading), speed_mps * math.sin(heading)
-        spin = speed_mps / self._radius_m
-        self.data.qvel[self._dof_left] = self.data.qvel[self._dof_right] = spin
-        self.data.ctrl[self._act_left] = self.data.ctrl[self._act_right] = spin
-        mujoco.mj_forward(self.model, self.data)
 
     def pose(self) -> tuple[float, float, float]:
         """(x, y, heading) of the pose site [m, m, rad]."""
-        pos = self.data.site_xpos[self._site]
-        rot = self.data.site_xmat[self._site]
-        return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+        return site_pose(self.data, self._site)
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Wheel surface speeds omega_wheel * radius [m/s]."""
@@ -211,8 +231,8 @@ class PhysicsPlant:
         self.data.ctrl[self._act_right] = command.v_right_mps / self._radius_m
         if self._turn_at_first_command:
             self._turn_at_first_command = False
-            root_dof = int(self.model.joint(self.names.root_joint).dofadr[0])
-            self.data.qvel[root_dof + 5] = (command.v_right_mps - command.v_left_mps) / self._separation_m
+            turn_radps = (command.v_right_mps - command.v_left_mps) / self._separation_m
+            self.data.qvel[self.indices.root_dof + 5] = turn_radps
             self.data.qvel[self._dof_left] = self.data.ctrl[self._act_left]
             self.data.qvel[self._dof_right] = self.data.ctrl[self._act_right]
             mujoco.mj_forward(self.model, self.data)

@@ -2,9 +2,10 @@
 
 :class:`BatchPhysicsPlant` is :class:`~geofence_mujoco.physics.backend.PhysicsPlant` for N runs
 that share a model (robot, wall, timestep; :func:`~.backend.model_spec`) and differ in start
-pose and start speed. Each run starts from the state its own ``PhysicsPlant`` is built in (the
-robot placed, rolling with ``physics.start_at_speed``), copied into its row of the batch, so
-its start is the scalar plant's bit for bit. Every control period the batch steps the
+pose and start speed. Each run starts from the state ``PhysicsPlant`` is built in
+(:func:`~.backend.set_start_state`: the robot placed, rolling with ``physics.start_at_speed``),
+made on one reused ``MjData`` and copied into its row of the batch, so its start is the scalar
+plant's bit for bit. Every control period the batch steps the
 physics ``substeps`` times on C threads and computes the kinematics at the new state (what
 ``PhysicsPlant.advance`` gets from ``mj_kinematics``); ``mujoco.batch`` gives the results of a
 loop over one ``MjData`` per run bit for bit, so each run follows the scalar plant's path
@@ -27,7 +28,18 @@ import mujoco.batch
 import numpy as np
 
 from geofence_mujoco.config.schema import Scenario
-from geofence_mujoco.physics.backend import MAX_TILT_DEG, WHEEL_LIFT_SHARE, PhysicsPlant, model_spec, substeps
+from geofence_mujoco.physics.arena import arena_names
+from geofence_mujoco.physics.backend import (
+    MAX_TILT_DEG,
+    WHEEL_LIFT_SHARE,
+    PhysicsPlant,
+    arena_indices,
+    compiled_model,
+    model_spec,
+    set_start_state,
+    site_pose,
+    substeps,
+)
 
 BATCH_THREADS = 1
 """C threads of a batch in a worker process [-]: a pool runs one batch per worker, one per core."""
@@ -61,15 +73,18 @@ class BatchPhysicsPlant:
         key = _shared(first)
         if any(_shared(s) != key for s in scenarios[1:]):
             raise ValueError("a physics batch needs runs of one model, period and start at speed")
-        plants = [PhysicsPlant(s) for s in scenarios]
-        self.model = plants[0].model
-        self.n_runs = len(plants)
+        self.model = compiled_model(first)
+        self.n_runs = len(scenarios)
         self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread)
         self._row = np.empty(mujoco.mj_stateSize(self.model, STATE_SPEC))
-        for i, plant in enumerate(plants):
-            self._copy_state(i, plant)
-        self._start = np.array([plant.pose() for plant in plants]).T.copy()
-        self._ix = plants[0].indices
+        names = arena_names(first.robot.preset)
+        self._ix = arena_indices(self.model, names)
+        self._start = np.empty((3, self.n_runs))
+        scratch = mujoco.MjData(self.model)
+        for i, scenario in enumerate(scenarios):
+            set_start_state(self.model, scratch, names, self._ix, scenario)
+            self._copy_state(i, scratch)
+            self._start[:, i] = site_pose(scratch, self._ix.pose_site)
         dims = first.robot.dimensions
         self._radius_m = dims.wheel_radius_m
         self._separation_m = dims.wheel_separation_m
@@ -151,7 +166,7 @@ class BatchPhysicsPlant:
         """
         if plant.model is not self.model:
             raise ValueError("a run restarts from a plant of the batch's compiled model")
-        self._copy_state(run, plant)
+        self._copy_state(run, plant.data)
         self._start[:, run] = plant.pose()
         self.failed[run] = self.warned[run] = False
         self._turn_pending[run] = self._start_at_speed
@@ -169,9 +184,9 @@ class BatchPhysicsPlant:
         ix, row, radius = self._ix, self._qvel[run], self._radius_m
         return float(row[ix.left_wheel_dof]) * radius, float(row[ix.right_wheel_dof]) * radius
 
-    def _copy_state(self, run: int, plant: PhysicsPlant) -> None:
-        """Put ``plant``'s integration state into row ``run`` of the batch."""
-        mujoco.mj_getState(self.model, plant.data, self._row, STATE_SPEC)
+    def _copy_state(self, run: int, data: mujoco.MjData) -> None:
+        """Put the integration state of ``data`` into row ``run`` of the batch."""
+        mujoco.mj_getState(self.model, data, self._row, STATE_SPEC)
         self.batch.state[run] = self._row
 
     def _check_health(self, alive: np.ndarray) -> None:
