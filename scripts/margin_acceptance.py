@@ -15,6 +15,12 @@ scenario and margin terms:
 * the hold term alone;
 * none.
 
+It then tries the simplest local margin: the bounds taken over the sublevel set |E| <= e
+that the start lies in, not over the whole barrier region |E| <= delta_T
+(``assembly.sublevel_margin``). A start is accepted there if some level e in (|E(0)|, delta_T]
+leaves it room, |E(0)| < e - Delta(e). The script scans :data:`SUBLEVELS` levels per start
+and reports how many starts that accepts and at which level each start's room is largest.
+
 It also finds the largest margin, as a share of delta_T, that would still accept the issue's
 goal share of the starts:
 
@@ -31,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from geofence_mujoco.loop.assembly import make_law, robust_setup, start_pose
+from geofence_mujoco.loop.assembly import make_law, robust_setup, start_pose, sublevel_margin
 from geofence_mujoco.provenance import versions
 from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
@@ -51,10 +57,12 @@ MARGINS = {
 """Each counted margin from a run's ``MarginTerms``. ``noise_heading`` is the heading's share of
 the noise term's variance times the term, so sqrt(noise x noise_heading) is the 3-sigma term
 of the heading noise alone."""
+SUBLEVELS = 41
+"""Levels e scanned per start, evenly from |E(0)| (left out) to delta_T [-]."""
 
 
-def robust_starts() -> tuple[np.ndarray, dict[str, np.ndarray], list[int]]:
-    """|E(0)| / delta_T of each robust run of the plan, each margin / delta_T, and the run indices."""
+def robust_starts() -> tuple[np.ndarray, dict[str, np.ndarray], list]:
+    """|E(0)| / delta_T of each robust run of the plan, each margin / delta_T, and the runs."""
     plan = plan_sweep(load_sweep(SWEEP))
     runs = [r for r in plan.runs if r.scenario.controller.robust.enabled]
     ratio = np.empty(len(runs))
@@ -64,7 +72,20 @@ def robust_starts() -> tuple[np.ndarray, dict[str, np.ndarray], list[int]]:
         ratio[i] = abs(complex(law.transformed_state(*start_pose(run.scenario)).error)) / law.delta_T
         for name, margin_of in MARGINS.items():
             margins[name][i] = margin_of(terms) / law.delta_T
-    return ratio, margins, [r.index for r in runs]
+    return ratio, margins, runs
+
+
+def sublevel_room(runs: list, ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per robust run: the largest e - Delta(e) over the scanned levels, and the level that
+    gives it, both over delta_T."""
+    room, level = np.empty(len(runs)), np.empty(len(runs))
+    for i, run in enumerate(runs):
+        delta_T = make_law(run.scenario).delta_T
+        levels = np.linspace(ratio[i], 1.0, SUBLEVELS)[1:]
+        rooms = [e - sublevel_margin(run.scenario, e * delta_T).total / delta_T for e in levels]
+        best = int(np.argmax(rooms))
+        room[i], level[i] = rooms[best], levels[best]
+    return room, level
 
 
 def largest_margin_for(ratio: np.ndarray, share: float) -> float:
@@ -76,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out", type=Path, help="report JSON to write")
     args = parser.parse_args(argv)
-    ratio, margins, indices = robust_starts()
+    ratio, margins, runs = robust_starts()
+    indices = [r.index for r in runs]
     if not np.all(ratio < 1.0):
         raise SystemExit("a robust run's start is not paper-feasible: the sweep's plan changed")
     counts = {name: int(np.sum(ratio < 1.0 - m)) for name, m in margins.items()}
@@ -86,6 +108,14 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(
             f"the full margin accepts {counts['full margin']} starts; the sweep's results ran {ran}"
         )
+    room, level = sublevel_room(runs, ratio)
+    full_room = 1.0 - margins["full margin"]
+    sublevel = {
+        "accepted": int(np.sum(ratio < room)),
+        "best_level_is_delta_T": int(np.sum(level == 1.0)),
+        "largest_gain_over_delta_T": float(np.max(room - full_room)),
+        "levels_scanned": SUBLEVELS - 1,
+    }
     report = {
         "sweep": str(SWEEP.relative_to(REPO)),
         "results": str(RESULTS.relative_to(REPO)),
@@ -94,11 +124,17 @@ def main(argv: list[str] | None = None) -> int:
         "goal_share": GOAL_SHARE,
         "largest_margin_over_delta_T_for_goal": largest_margin_for(ratio, GOAL_SHARE),
         "margin_over_delta_T": {name: [float(m.min()), float(m.max())] for name, m in margins.items()},
+        "sublevel_margin": sublevel,
         "versions": versions(),
     }
     args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
     for name, n in counts.items():
         print(f"{name:34s} {n}/{len(indices)} ({100 * n / len(indices):.1f} %)")
+    gain = sublevel["largest_gain_over_delta_T"]
+    print(
+        f"{'sublevel margin, best level':34s} {sublevel['accepted']}/{len(indices)}; best level delta_T "
+        f"for {sublevel['best_level_is_delta_T']}, largest gain {gain:.2e} delta_T"
+    )
     largest = report["largest_margin_over_delta_T_for_goal"]
     print(f"largest margin accepting {100 * GOAL_SHARE:g} %: {largest:.4f} delta_T")
     return 0

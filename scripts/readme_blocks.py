@@ -428,6 +428,21 @@ def margin_acceptance() -> str:
         f"{share('hold term alone (no noise term)')}. Accepting {100 * r['goal_share']:g} % needs a "
         f"margin of at most {r['largest_margin_over_delta_T_for_goal']:.4f} delta_T; the 3-sigma noise "
         f"term is {noise:.4f} delta_T, its heading-noise part alone {heading:.4f} delta_T."
+        + _sublevel_sentence(r, n)
+    )
+
+
+def _sublevel_sentence(r: dict, n: int) -> str:
+    """The sublevel-set margin's line of the acceptance block (absent from older reports)."""
+    sub = r.get("sublevel_margin")
+    if sub is None:
+        return ""
+    return (
+        f" With the bounds taken over the sublevel set |E| <= e of each start instead of the whole "
+        f"barrier region (the best of {sub['levels_scanned']} levels e per start), the margin accepts "
+        f"{sub['accepted']} ({100 * sub['accepted'] / n:.1f} %): the room e - Delta(e) was largest at "
+        f"e = delta_T for {sub['best_level_is_delta_T']} of the {n} starts, and no level gained more "
+        f"than {sub['largest_gain_over_delta_T']:.1e} delta_T over the whole region."
     )
 
 
@@ -646,9 +661,66 @@ def map_versions() -> str:
         if differ
         else (" (every start's contained share and median convergence time among them).")
     )
+    times = "; ".join(
+        f"`{name}` took {v['wall_time_s']:.0f} s ({v['wall_time_s'] / 60:.1f} min, "
+        f"{'under' if v['wall_time_s'] < MAP_TARGET_S else 'over'} issue 20's {MAP_TARGET_S / 60:g} minutes)"
+        for name, v in zip(MAP_PAIR, (va, vb), strict=True)
+    )
     return (
         f"`{MAP_PAIR[1]}` ({made[1]}) against `{MAP_PAIR[0]}` ({made[0]}): "
-        f"{len(same)} of {len(a.files)} arrays of `map.npz` are equal{tail}"
+        f"{len(same)} of {len(a.files)} arrays of `map.npz` are equal{tail} {times}."
+    )
+
+
+MAP_TARGET_S = 20 * 60
+"""Issue 20's wall-time target for the 40 x 40 x 8 physics map on 2 cores [s]."""
+
+
+BATCH_RERUN = "reports/batch_rerun_margin_evidence.json"
+"""``scripts/batch_rerun.py``: the margin evidence rerun on the batch engine."""
+CONTAINMENT_LOCAL_S = 22 * 60
+"""Issue 20's wall time of the containment evidence (6,000 planned physics runs of 60 s) with
+the local executor on 2 workers, as the issue quotes it [s]."""
+
+
+def batch_rerun() -> str:
+    """The evidence sweep rerun on the batch engine against its committed local rows."""
+    r = json.loads((REPO / BATCH_RERUN).read_text())
+    per_run = r["wall_time_s"] / r["runs_executed"]
+    main = json.loads((REPO / MAIN).read_text())
+    local_runs = sum(n for outcome, n in main["outcomes"].items() if outcome != "infeasible")
+    lines = [
+        f"`{r['command']}` ({r['machine']}, MuJoCo {r['versions']['mujoco']}; `scripts/batch_rerun.py`, "
+        f"`{BATCH_RERUN}`): {r['runs_executed']:,} of {r['runs_planned']:,} planned runs of 60 s in "
+        f"{r['wall_time_s']:.0f} s, {per_run:.2f} s per run. Issue 20 quotes 22 minutes for the "
+        f"containment evidence (`{MAIN}`: {main['n_planned']:,} planned runs of 60 s, {local_runs:,} "
+        f"executed) with the local executor: {CONTAINMENT_LOCAL_S / local_runs:.2f} s per run.",
+        "",
+        "| law, executor | runs in both | same outcome | breaches | largest difference: fence "
+        r"margin [m], max \|E\| / delta_T, residual [m] |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for law, row in r["rows"].items():
+        lines.append(_rerun_row(f"{law}, batch", row))
+    local = r.get("local")
+    if local is not None:
+        for law, row in local["rows"].items():
+            lines.append(_rerun_row(f"{law}, local", row))
+        lines[0] += (
+            f" In the same invocation `{local['command']}` took {local['wall_time_s']:.0f} s: the batch "
+            f"engine ran the sweep {local['wall_time_s'] / r['wall_time_s']:.2f} times as fast. Both "
+            "are compared with the committed rows below (breaches: committed / rerun)."
+        )
+    return "\n".join(lines)
+
+
+def _rerun_row(label: str, row: dict) -> str:
+    """One law of one rerun against the committed rows."""
+    d = row["largest_difference"]
+    return (
+        f"| {label} | {row['run_in_both']:,} | {row['same_outcome']:,} of {row['planned']:,} | "
+        f"{row['breaches_committed']} / {row['breaches_batch']} | {d['min_fence_margin_m']:.1e}, "
+        f"{d['max_E_over_delta_T']:.1e}, {d['final_orbit_error_m']:.1e} |"
     )
 
 
@@ -851,6 +923,7 @@ REPORTS = (
     *MARGIN_PRESETS.values(),
     EDGE,
     ACCEPTANCE,
+    BATCH_RERUN,
     "reports/cbf_tuning.json",
     "sweeps/results/compare_cbf_feasible/report.json",
     "sweeps/results/compare_cbf_uniform/report.json",
@@ -960,6 +1033,7 @@ BLOCKS = {
     "margin-edge": margin_edge,
     "margin-acceptance": margin_acceptance,
     "map-versions": map_versions,
+    "batch-rerun": batch_rerun,
     "headline": headline,
     "map-breach": map_breach,
     "cbf-comparison": cbf_comparison,

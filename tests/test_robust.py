@@ -10,6 +10,7 @@ actuator lag the sampled-data margin keeps the true |E| below delta_T.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 import os
@@ -25,7 +26,7 @@ from geofence_mujoco.config.loading import load_scenario, parse_scenario
 from geofence_mujoco.core.bounds import region_rates
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.assembly import check_start, make_law, robust_setup
+from geofence_mujoco.loop.assembly import check_start, make_law, robust_setup, sublevel_margin
 from geofence_mujoco.loop.kinematic import arc
 from geofence_mujoco.loop.robust import CourseEstimator, gain_in_force, window_rise_sq
 from geofence_mujoco.robots.plant_facts import KHEPERA_MAX_HEADING_GAIN_PER_S
@@ -446,3 +447,20 @@ def test_the_hold_term_bounds_the_rise_of_E_over_one_window_on_general_geometry(
             tight += rise > 0.05 * bound
     assert checked > 500
     assert tight > 0, "the bound is never within 20x of a rise: the test could not catch a loose term"
+
+
+@pytest.mark.parametrize("name", ["khepera_noisy.yaml", "general_position_cw.yaml"])
+def test_the_sublevel_margin_at_delta_T_is_the_loops_and_shrinks_with_the_level(name):
+    """``sublevel_margin`` (``scripts/margin_acceptance.py``'s local form) is the loop's own
+    margin over the whole barrier region, and over a smaller sublevel set its bounds shrink;
+    the room e - Delta(e) it leaves still grows with e (what the report measures per start)."""
+    scenario = load_scenario(SCENARIOS / name)
+    delta_T = make_law(scenario).delta_T
+    whole = robust_setup(scenario).margin
+    assert sublevel_margin(scenario, delta_T) == whole
+    levels = np.linspace(0.5, 1.0, 11) * delta_T
+    margins = [sublevel_margin(scenario, e) for e in levels]
+    assert all(a.lipschitz < b.lipschitz for a, b in itertools.pairwise(margins))
+    assert all(a.law_turn_rate_max_radps < b.law_turn_rate_max_radps for a, b in itertools.pairwise(margins))
+    rooms = [e - m.total for e, m in zip(levels, margins, strict=True)]
+    assert all(a < b for a, b in itertools.pairwise(rooms))

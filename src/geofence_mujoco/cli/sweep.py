@@ -54,8 +54,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--executor",
         type=executor_kind,
         default="auto",
-        help="where runs execute: batch (kinematic runs vectorised in chunks), local (one process per "
-        "run), dask, or auto (default: batch when every run is kinematic, else local)",
+        help="where runs execute: batch (Möbius-law runs vectorised in chunks, kinematic or physics), "
+        "local (one process per run), dask, or auto (default: batch when every run has the Möbius "
+        "law, else local)",
     )
     options.add_scheduler(parser, "start a local cluster")
     parser.add_argument("--restart", action="store_true", help="discard earlier results in the output folder")

@@ -186,7 +186,7 @@ class MobiusLaw:
         """
         g = self.geometry
         speed_std = self.speed_std if speed_mps is None else speed_mps / g.orbit.radius_m
-        if not all(isinstance(v, float) for v in (x_m, y_m, heading_rad)):
+        if not (isinstance(x_m, float) and isinstance(y_m, float) and isinstance(heading_rad, float)):
             return self._transformed_arrays(x_m, y_m, heading_rad, speed_std)
         a = g.alpha
         z = g.frame.to_standard(x_m + 1j * y_m)

@@ -119,14 +119,7 @@ def robust_setup(scenario: Scenario) -> RobustSetup:
     """
     ctrl = scenario.controller
     spec = ctrl.robust
-    law = _geometry_law(scenario, kappa=1.0)
-    facts = scenario_plant_facts(scenario)
-    plant_limit = min(
-        facts.max_heading_gain_per_s,
-        hold_gain_limit(scenario.control_period_s, scenario.sensors.latency_steps),
-    )
-    max_gain = plant_limit if spec.max_gain == AUTO else float(spec.max_gain)
-    parts = robust_parts(scenario)
+    law, facts, plant_limit, max_gain, parts = _margin_inputs(scenario)
     margin = None
     delta = law.delta_T
     if parts["sampled_margin"]:
@@ -151,12 +144,34 @@ def robust_setup(scenario: Scenario) -> RobustSetup:
     )
 
 
+def _margin_inputs(scenario: Scenario) -> tuple[MobiusLaw, PlantFacts, float, float, dict[str, bool]]:
+    """What the margin is computed from: the law of the geometry, the plant facts, the plant's
+    gain limit, the gain cap and the robust parts in force."""
+    law = _geometry_law(scenario, kappa=1.0)
+    facts = scenario_plant_facts(scenario)
+    plant_limit = min(
+        facts.max_heading_gain_per_s,
+        hold_gain_limit(scenario.control_period_s, scenario.sensors.latency_steps),
+    )
+    spec = scenario.controller.robust
+    max_gain = plant_limit if spec.max_gain == AUTO else float(spec.max_gain)
+    return law, facts, plant_limit, max_gain, robust_parts(scenario)
+
+
+def sublevel_margin(scenario: Scenario, error_abs_max: float) -> MarginTerms:
+    """The sampled-data margin of ``scenario`` with its bounds taken over |E| <= ``error_abs_max``
+    instead of the whole barrier region (``robust.sampled_margin``'s ``error_abs_max``)."""
+    law, facts, _, max_gain, parts = _margin_inputs(scenario)
+    return _margin(scenario, law, facts, max_gain, parts, error_abs_max)
+
+
 def _margin(
     scenario: Scenario,
     law: MobiusLaw,
     facts: PlantFacts,
     max_gain: float,
     parts: dict[str, bool],
+    error_abs_max: float | None = None,
 ) -> MarginTerms:
     """The sampled-data margin of a scenario (:func:`~geofence_mujoco.loop.robust.sampled_margin`)."""
     robot, sensors = scenario.robot, scenario.sensors
@@ -180,6 +195,7 @@ def _margin(
         ),
         gain_per_s=gain_in_force(cap, orbit_gain, scenario.controller.barrier_floor),
         speed_change_per_s=speed_accel / robot.speed if math.isfinite(speed_accel) else 0.0,
+        error_abs_max=error_abs_max,
     )
 
 

@@ -195,6 +195,7 @@ def sampled_margin(
     wheel_turn_rate_max_radps: float,
     gain_per_s: float,
     speed_change_per_s: float = 0.0,
+    error_abs_max: float | None = None,
 ) -> MarginTerms:
     """Delta of delta' = delta_T - Delta (see the module docstring and docs/containment.md).
 
@@ -211,11 +212,14 @@ def sampled_margin(
         wheel_turn_rate_max_radps: the wheels' turn-rate range at the law's speed (inf: none) [rad/s].
         gain_per_s: the largest barrier gain in force [1/s] (:func:`gain_in_force`).
         speed_change_per_s: the largest |v_dot| / v (the speed ramp) [1/s].
+        error_abs_max: the level e the bounds are taken over, |E| <= e, and that |E| must stay
+            below (default delta_T, the whole barrier region; a smaller e is the margin of the
+            sublevel set |E| <= e, for ``scripts/margin_acceptance.py``).
     """
-    delta = law.delta_T
+    delta = law.delta_T if error_abs_max is None else error_abs_max
     sigma = abs(law.sigma)
     rates = region_rates(law, delta, gain_per_s, wheel_turn_rate_max_radps, speed_change_per_s)
-    lip = lipschitz_position(law)
+    lip = lipschitz_position(law, delta)
     command_rate = rates.feedforward_rate_radps2 + gain_per_s * rates.projection_rate_per_s / sigma
     step = min(2.0 * rates.turn_rate_max_radps, command_rate * hold_s)
     # The lag was identified on a turn-rate step of its own size; a larger step takes as long
