@@ -811,10 +811,10 @@ def _batch_physics_rows(b: dict, name: str) -> list[tuple[str, str, str]]:
     return [
         (f"`bench_batch_physics.py`: batch executor (1 worker, every CPU) / bare `mujoco.batch` stepping "
          f"on as many threads, {what}",
-         f"{b['overhead_ratio']:.2f} ({1000 * b['batch_1worker_s_per_run']:.1f} ms / "
+         f"{b['overhead_ratio']:.3f} ({1000 * b['batch_1worker_s_per_run']:.1f} ms / "
          f"{1000 * b['bare_batch_s_per_run']:.1f} ms)", f"<= {b['overhead_target']:g}"),
         (f"`bench_batch_physics.py`: local executor ({w} workers) / batch executor, {what}",
-         f"{b['throughput_ratio']:.2f} (1 worker on every CPU {b['throughput_in_process']:.2f}, {w} workers "
+         f"{b['throughput_ratio']:.3f} (1 worker on every CPU {b['throughput_in_process']:.3f}, {w} workers "
          f"{b['throughput_pool']:.2f}); ceiling {b['throughput_ceiling']:.2f}",
          f">= {b['throughput_target']:g}"),
     ]  # fmt: skip
@@ -825,8 +825,8 @@ def _vector_env_row(v: dict, name: str) -> tuple[str, str, str]:
     return (
         f"`bench_vector_env.py`: vector env step per env / one `env.step`, {v['envs']} envs, MuJoCo "
         f"{v['versions']['mujoco']} (`{name}`)",
-        f"1 thread {v['ratio_1_thread']:.2f}, all CPUs {v['ratio_all_cpus']:.2f} (single "
-        f"{v['single_step_us']:.0f} us); bare batch on 1 thread {v['ratio_floor_1_thread']:.2f}",
+        f"1 thread {v['ratio_1_thread']:.3f}, all CPUs {v['ratio_all_cpus']:.3f} (single "
+        f"{v['single_step_us']:.0f} us); bare batch on 1 thread {v['ratio_floor_1_thread']:.3f}",
         f"<= {v['target_ratio']:g}",
     )  # fmt: skip
 

@@ -434,14 +434,16 @@ class GeofenceEnv(gym.Env):
             dtype=np.float32,
         )
 
-    def observations(self, x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray) -> np.ndarray:
-        """:meth:`_observation` of many measured poses at once, one row each.
-
-        Equal to it bit for bit except in the three E columns, which numpy's vectorised
-        complex arithmetic can round differently from Python's in the last bit of a float64
+    def observations(
+        self, x_m: np.ndarray, y_m: np.ndarray, heading_rad: np.ndarray, error: np.ndarray | None = None
+    ) -> np.ndarray:
+        """:meth:`_observation` of many measured poses at once, one row each, bit for bit
         (``test_the_array_forms_equal_the_scalar_ones_on_general_geometry``).
+
+        ``error``: E of the poses, when the caller has it (``law.transformed_state``).
         """
-        error = self.law.transformed_state(x_m, y_m, heading_rad).error
+        if error is None:
+            error = self.law.transformed_state(x_m, y_m, heading_rad).error
         e_re, e_im = error.real, error.imag
         columns = (
             x_m,
@@ -474,11 +476,13 @@ class GeofenceEnv(gym.Env):
         heading_rad: np.ndarray,
         saturated: np.ndarray,
         steps: np.ndarray,
+        error: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
-        """:meth:`_info` of many true poses at once, as arrays by key (``E_over_delta_T`` as
-        in :meth:`observations`; the rest bit for bit)."""
+        """:meth:`_info` of many true poses at once, as arrays by key, bit for bit (``error``
+        as in :meth:`observations`)."""
         margin = self.fence.margin(x_m + 1j * y_m)
-        error = self.law.transformed_state(x_m, y_m, heading_rad).error
+        if error is None:
+            error = self.law.transformed_state(x_m, y_m, heading_rad).error
         return {
             "cost": 1.0 - (margin > 0.0),
             "fence_margin_m": margin,

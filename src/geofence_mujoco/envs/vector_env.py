@@ -228,8 +228,9 @@ class GeofenceVectorEnv(VectorEnv):
         omega = np.array([env.sent_twist[1] for env in stepped])
         steps = np.array([env.steps for env in stepped], dtype=np.int64)
         saturated = np.array([command.saturated for command in commands], dtype=bool)
-        obs = first.observations(*measured)
-        values = first.step_infos(*true, saturated, steps)
+        errors = first.law.transformed_state(*np.concatenate((measured, true), axis=1)).error
+        obs = first.observations(*measured, errors[: len(stepped)])
+        values = first.step_infos(*true, saturated, steps, errors[len(stepped) :])
         terminated = np.asarray(first.exited(values["fence_margin_m"]), dtype=bool)
         truncated = steps >= first.max_episode_steps
         for env, ended in zip(stepped, (terminated | truncated).tolist(), strict=True):

@@ -60,10 +60,11 @@ WARNING_NAMES = {
 }
 
 
-def arena_spec(scenario: Scenario) -> ArenaSpec:
-    """The arena of a scenario: its fence, orbit, start pose, robot and video size."""
+def arena_spec(scenario: Scenario, start: tuple[float, float, float] | None = None) -> ArenaSpec:
+    """The arena of a scenario: its fence, orbit, start pose (or ``start``: x [m], y [m],
+    heading [rad]), robot and video size."""
     geo, robot = scenario.geometry, scenario.robot
-    x, y, heading = start_pose(scenario)
+    x, y, heading = start_pose(scenario) if start is None else start
     return ArenaSpec(
         fence_center_xy_m=geo.fence.center,
         fence_radius_m=geo.fence.radius,
@@ -84,7 +85,7 @@ def arena_spec(scenario: Scenario) -> ArenaSpec:
 def model_spec(scenario: Scenario) -> ArenaSpec:
     """The arena a scenario's model is compiled from: :func:`arena_spec` with the start at the
     origin (runs place the robot themselves), so runs that differ in start share one model."""
-    return dataclasses.replace(arena_spec(scenario), start_x_m=0.0, start_y_m=0.0, start_heading_rad=0.0)
+    return arena_spec(scenario, start=(0.0, 0.0, 0.0))
 
 
 def substeps(scenario: Scenario) -> int:
