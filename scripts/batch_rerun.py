@@ -2,20 +2,21 @@
 
 Issue 20 asks for the evidence to be rerun on the batch engine with the same starts, and for
 its figures not to change beyond what the per-run equality explains. This script runs
-``geofence-mujoco sweep SWEEP --executor batch --workers 1`` (in this process, the batches on
-every CPU) into a fresh folder, times it, and compares the new ``results.parquet`` with the
-committed one of the same sweep (same seed, so the same planned runs, starts and noise seeds),
-per value of ``--by`` (the law):
+``geofence-mujoco sweep SWEEP --executor batch --workers 1`` (a subprocess that runs the
+chunks in one process, the batches on every CPU) into a fresh folder, times it, and compares
+the new ``results.parquet`` with the committed one of the same sweep (same seed, so the same
+planned runs, starts and noise seeds), per value of ``--by`` (the law):
 
-* how many runs have the same outcome, and how many breached in each;
-* the largest difference of each compared column over the runs both executed.
+* over the runs both executed: how many have the same outcome, how many breached in each, and
+  the largest difference of each compared column.
 
 With ``--local-workers N`` it then runs the same sweep with ``--executor local --workers N``
 in the same invocation, so that the two wall times are measured on the same machine, one after
 the other (a shared machine's load still comes and goes between them).
 
-The committed results must have been made by the code being compared (the report records both
-sets of versions). Writes the comparison as JSON:
+The committed results must have been made by the code being compared. The report records this
+run's versions, and the committed report's where it has them (older reports do not); the local
+rerun is the check that the code is the same. Writes the comparison as JSON:
 
     python scripts/batch_rerun.py sweeps/margin_evidence.yaml sweeps/results/margin_evidence \\
         reports/batch_rerun_margin_evidence.json --local-workers 2
@@ -61,11 +62,15 @@ def compare(committed: pd.DataFrame, batch: pd.DataFrame, by: str) -> dict[str, 
         rows[str(value)] = {
             "planned": len(group),
             "run_in_both": len(ran),
-            "same_outcome": int((group["outcome"] == group["outcome_batch"]).sum()),
-            "breaches_committed": int((group["outcome"] == "breach").sum()),
-            "breaches_batch": int((group["outcome_batch"] == "breach").sum()),
+            "same_feasibility": int(
+                ((group["outcome"] == "infeasible") == (group["outcome_batch"] == "infeasible")).sum()
+            ),
+            "same_outcome": int((ran["outcome"] == ran["outcome_batch"]).sum()),
+            "breaches_committed": int((ran["outcome"] == "breach").sum()),
+            "breaches_batch": int((ran["outcome_batch"] == "breach").sum()),
             "largest_difference": {
-                column: float((ran[column] - ran[f"{column}_batch"]).abs().max()) for column in COLUMNS
+                column: float((ran[column] - ran[f"{column}_batch"]).abs().max()) if len(ran) else None
+                for column in COLUMNS
             },
         }
     return rows
@@ -97,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         "wall_time_s": seconds,
         "runs_planned": len(batch),
         "runs_executed": executed,
+        "duration_s": float(batch.loc[batch["outcome"] != "infeasible", "duration_s"].max()),
         "machine": machine(),
         "versions": versions(),
         "committed_versions": committed_report.get("versions"),
@@ -114,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     if local is not None:
         print(f"the local executor on {args.local_workers} workers: {local_seconds:.0f} s")
     for value, row in report["rows"].items():
-        print(f"  {args.by} {value}: {row['same_outcome']}/{row['planned']} same outcome, breaches "
+        print(f"  {args.by} {value}: {row['same_outcome']}/{row['run_in_both']} same outcome, breaches "
               f"{row['breaches_committed']} committed / {row['breaches_batch']} batch, "
               f"largest differences {row['largest_difference']}")  # fmt: skip
     return 0

@@ -686,31 +686,40 @@ the local executor on 2 workers, as the issue quotes it [s]."""
 def batch_rerun() -> str:
     """The evidence sweep rerun on the batch engine against its committed local rows."""
     r = json.loads((REPO / BATCH_RERUN).read_text())
-    per_run = r["wall_time_s"] / r["runs_executed"]
+    n, seconds = r["runs_executed"], r["wall_time_s"]
     main = json.loads((REPO / MAIN).read_text())
-    local_runs = sum(n for outcome, n in main["outcomes"].items() if outcome != "infeasible")
-    lines = [
+    local_runs = sum(k for outcome, k in main["outcomes"].items() if outcome != "infeasible")
+    local = r.get("local")
+    timing = (
         f"`{r['command']}` ({r['machine']}, MuJoCo {r['versions']['mujoco']}; `scripts/batch_rerun.py`, "
-        f"`{BATCH_RERUN}`): {r['runs_executed']:,} of {r['runs_planned']:,} planned runs of 60 s in "
-        f"{r['wall_time_s']:.0f} s, {per_run:.2f} s per run. Issue 20 quotes 22 minutes for the "
-        f"containment evidence (`{MAIN}`: {main['n_planned']:,} planned runs of 60 s, {local_runs:,} "
-        f"executed) with the local executor: {CONTAINMENT_LOCAL_S / local_runs:.2f} s per run.",
+        f"`{BATCH_RERUN}`): {n:,} of {r['runs_planned']:,} planned runs of {r['duration_s']:g} s in "
+        f"{seconds:.0f} s, {seconds / n:.2f} s per run."
+    )
+    if local is not None:
+        timing += (
+            f" In the same invocation `{local['command']}` took {local['wall_time_s']:.0f} s, "
+            f"{local['wall_time_s'] / n:.2f} s per run: the batch engine ran the sweep "
+            f"{local['wall_time_s'] / seconds:.2f} times as fast."
+        )
+    timing += (
+        f" (Issue 20's 22 minutes were the containment evidence, `{MAIN}`'s {local_runs:,} executed runs, "
+        f"{CONTAINMENT_LOCAL_S / local_runs:.2f} s per run, timed on another machine with MuJoCo 4.1.0: "
+        "not comparable with the times here.)"
+    )
+    lines = [
+        timing,
         "",
-        "| law, executor | runs in both | same outcome | breaches | largest difference: fence "
-        r"margin [m], max \|E\| / delta_T, residual [m] |",
-        "| --- | --- | --- | --- | --- |",
+        "Both reruns against the committed rows, over the runs both executed (breaches: committed / rerun):",
+        "",
+        "| law, executor | planned | same feasibility | run in both | same outcome | breaches | largest "
+        r"difference: fence margin [m], max \|E\| / delta_T, residual [m] |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for law, row in r["rows"].items():
         lines.append(_rerun_row(f"{law}, batch", row))
-    local = r.get("local")
     if local is not None:
         for law, row in local["rows"].items():
             lines.append(_rerun_row(f"{law}, local", row))
-        lines[0] += (
-            f" In the same invocation `{local['command']}` took {local['wall_time_s']:.0f} s: the batch "
-            f"engine ran the sweep {local['wall_time_s'] / r['wall_time_s']:.2f} times as fast. Both "
-            "are compared with the committed rows below (breaches: committed / rerun)."
-        )
     return "\n".join(lines)
 
 
@@ -718,9 +727,9 @@ def _rerun_row(label: str, row: dict) -> str:
     """One law of one rerun against the committed rows."""
     d = row["largest_difference"]
     return (
-        f"| {label} | {row['run_in_both']:,} | {row['same_outcome']:,} of {row['planned']:,} | "
-        f"{row['breaches_committed']} / {row['breaches_batch']} | {d['min_fence_margin_m']:.1e}, "
-        f"{d['max_E_over_delta_T']:.1e}, {d['final_orbit_error_m']:.1e} |"
+        f"| {label} | {row['planned']:,} | {row['same_feasibility']:,} | {row['run_in_both']:,} | "
+        f"{row['same_outcome']:,} | {row['breaches_committed']} / {row['breaches_batch']} | "
+        f"{d['min_fence_margin_m']:.1e}, {d['max_E_over_delta_T']:.1e}, {d['final_orbit_error_m']:.1e} |"
     )
 
 

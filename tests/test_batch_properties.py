@@ -104,18 +104,35 @@ def test_transformed_state_is_the_laws(laws):
 
 def test_the_laws_array_form_is_its_scalar_form_bit_for_bit(laws):
     """``MobiusLaw.transformed_state`` of arrays (the vector env, the run log) gives each pose
-    exactly the bits it gives that pose alone, at the law's speed and at another."""
+    exactly the bits, signed zeros included, that it gives that pose alone, at the law's speed
+    and at another, and at the special poses where a product is an exact zero (the heading
+    +-0, the orbit's or the fence's centre, an axis through either)."""
     drawn, _, _, (x, y, h), rng = laws
     fields = ("rho", "heading_unit", "error", "rho_speed", "chi_dot")
-    for i, law in enumerate(drawn[:60]):
-        xs, ys, hs = (v + rng.normal(0.0, 0.05 * law.geometry.orbit.radius_m, 40) for v in (x[i], y[i], h[i]))
+    root, direction = drawn[0].geometry.root, drawn[0].direction
+    paper = GeofenceGeometry(Circle((0.0, 0.0), 1.0), Circle((0.5, 0.0), math.sqrt(2.5)), root)
+    aligned = MobiusLaw(paper, speed_mps=1.0, kappa=0.02, direction=direction)  # no frame rotation
+    for i, law in enumerate([aligned, *drawn[:60]]):
+        geo = law.geometry
+        orbit, fence = geo.orbit.center, geo.fence.center
+        xs, ys, hs = (v + rng.normal(0.0, 0.05 * geo.orbit.radius_m, 40) for v in (x[i], y[i], h[i]))
+        xs[:4], ys[:4] = (
+            (orbit.real, fence.real, orbit.real, x[i]),
+            (orbit.imag, fence.imag, y[i], orbit.imag),
+        )
+        hs[:8] = (0.0, -0.0, 0.0, -0.0, geo.frame.rotation_rad, -0.0, math.pi, -math.pi)
         for speed in (None, 0.37 * law.speed_mps):
             arrays = law.transformed_state(xs, ys, hs, speed)
             for j in range(xs.size):
                 one = law.transformed_state(float(xs[j]), float(ys[j]), float(hs[j]), speed)
                 for field in fields:
-                    ours, theirs = complex(getattr(arrays, field)[j]), complex(getattr(one, field))
-                    assert ours == theirs, (field, ours, theirs)
+                    ours, theirs = getattr(arrays, field)[j], getattr(one, field)
+                    assert np.array(ours, complex).tobytes() == np.array(theirs, complex).tobytes(), (
+                        field,
+                        j,
+                        ours,
+                        theirs,
+                    )
 
 
 def test_turn_rate_is_the_laws_omega_at_any_speed(laws):

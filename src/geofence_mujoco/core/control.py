@@ -68,6 +68,29 @@ def _at_most(value, ceiling: float):
     return min(value, ceiling) if isinstance(value, float) else np.minimum(value, ceiling)
 
 
+def cos_sin(angle_rad) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of each element with the C library's ``math.cos`` and ``math.sin``: what
+    the scalar control loop computes, which numpy's vectorised loops (SVML on AVX-512 builds)
+    need not reproduce to the last bit."""
+    angles = np.asarray(angle_rad, dtype=float)
+    flat = angles.ravel().tolist()
+    cos = np.array([math.cos(v) for v in flat], dtype=float).reshape(angles.shape)
+    sin = np.array([math.sin(v) for v in flat], dtype=float).reshape(angles.shape)
+    return cos, sin
+
+
+def _mul(a_re, a_im, b_re, b_im):
+    """(a_re + i a_im)(b_re + i b_im) in reals, as CPython's complex product (``_Py_c_prod``)."""
+    return a_re * b_re - a_im * b_im, a_re * b_im + a_im * b_re
+
+
+def _div_real(a_re, a_im, d):
+    """(a_re + i a_im) / d for real d > 0, as CPython divides by complex(d, 0.0) (``_Py_c_quot``)."""
+    ratio = 0.0 / d
+    denom = d + 0.0 * ratio
+    return (a_re + a_im * ratio) / denom, (a_im - a_re * ratio) / denom
+
+
 def _complex(re: np.ndarray, im: np.ndarray) -> np.ndarray:
     """The complex array re + i im, each part copied exactly."""
     out = np.empty(np.broadcast_shapes(re.shape, im.shape), dtype=complex)
@@ -186,8 +209,10 @@ class MobiusLaw:
         """
         g = self.geometry
         speed_std = self.speed_std if speed_mps is None else speed_mps / g.orbit.radius_m
-        if not (isinstance(x_m, float) and isinstance(y_m, float) and isinstance(heading_rad, float)):
-            return self._transformed_arrays(x_m, y_m, heading_rad, speed_std)
+        if not (type(x_m) is float and type(y_m) is float and type(heading_rad) is float):
+            if np.ndim(x_m) or np.ndim(y_m) or np.ndim(heading_rad):
+                return self._transformed_arrays(x_m, y_m, heading_rad, speed_std)
+            x_m, y_m, heading_rad = float(x_m), float(y_m), float(heading_rad)
         a = g.alpha
         z = g.frame.to_standard(x_m + 1j * y_m)
         theta_unit = _unit(g.frame.heading_to_standard(heading_rad))
@@ -201,38 +226,39 @@ class MobiusLaw:
         return TransformedState(rho, heading_unit, error, rho_speed, chi_dot)
 
     def _transformed_arrays(self, x_m, y_m, heading_rad, speed_std: float) -> TransformedState:
-        """:meth:`transformed_state` of arrays, bit for bit what it computes for each pose alone.
+        """:meth:`transformed_state` of arrays: for each pose, the bits (signed zeros included)
+        that the scalar path computes for it alone.
 
         numpy's complex ufuncs may round a product differently from Python's complex type (a
-        fused multiply-add in a vectorised loop). So the same complex arithmetic is written
-        out in reals, in CPython's order: (a + ib)(c + id) = (ac - bd) + i(ad + bc), a real
-        operand taken as complex(r, 0), and division by a real dividing each part.
+        fused multiply-add in a vectorised loop), and its vectorised sin and cos need not be
+        the C library's. So the scalar path's complex arithmetic is written out in reals,
+        operation by operation as CPython 3.11 does it (:func:`_mul`, :func:`_div_real`, a
+        float operand taken as complex(f, 0.0)), and e^{i theta} is the C library's cos and
+        sin of each element, as ``cmath.exp`` computes it (:func:`cos_sin`).
         """
         g = self.geometry
         frame = g.frame
-        a, sign, sigma = g.alpha, g.sign_delta, self.sigma
-        factor = frame._to_standard_factor
+        a, sign = g.alpha, g.sign_delta
+        factor = frame.to_standard_factor
         x, y, heading = (np.asarray(v, dtype=float) for v in (x_m, y_m, heading_rad))
-        px, py = x - frame.origin.real, y - frame.origin.imag
-        z_re = px * factor.real - py * factor.imag
-        z_im = px * factor.imag + py * factor.real
-        theta = heading - frame.rotation_rad
-        t_re, t_im = np.cos(theta), np.sin(theta)
-        d_re, d_im = 1.0 + a * z_re, a * z_im
+        w_re, w_im = _mul(0.0, 1.0, y, 0.0)  # 1j * y
+        z_re, z_im = _mul(
+            (x + w_re) - frame.origin.real, (0.0 + w_im) - frame.origin.imag, factor.real, factor.imag
+        )
+        t_re, t_im = cos_sin(0.0 + (heading - frame.rotation_rad))  # cmath.exp(1j * theta)
+        az_re, az_im = _mul(a, 0.0, z_re, z_im)
+        d_re, d_im = 1.0 + az_re, 0.0 + az_im
         d_abs2 = np.maximum(d_re * d_re + d_im * d_im, POLE_GUARD)
-        p_re, p_im = a * (z_re + a), a * z_im
-        rho_re = (p_re * d_re - p_im * -d_im) / d_abs2
-        rho_im = (p_re * -d_im + p_im * d_re) / d_abs2
-        c_re, c_im = sign * d_re, sign * -d_im
-        c_re, c_im = c_re * d_re - c_im * -d_im, c_re * -d_im + c_im * d_re
-        h_re = (c_re * t_re - c_im * t_im) / d_abs2
-        h_im = (c_re * t_im + c_im * t_re) / d_abs2
+        rho = _div_real(*_mul(*_mul(a, 0.0, z_re + a, z_im + 0.0), d_re, -d_im), d_abs2)
+        c_re, c_im = _mul(*_mul(sign, 0.0, d_re, -d_im), d_re, -d_im)
+        unit = _div_real(*_mul(c_re, c_im, t_re, t_im), d_abs2)
+        turn_re, turn_im = _mul(*_mul(0.0, 1.0, self.sigma, 0.0), *unit)  # 1j * sigma * e^{i gamma}
         rho_speed = abs(a * (1.0 - a * a)) * speed_std / d_abs2
-        chi_dot = 2.0 * a * speed_std * (t_re * -d_im + t_im * d_re) / d_abs2
+        chi_dot = 2.0 * a * speed_std * _mul(t_re, t_im, d_re, -d_im)[1] / d_abs2
         return TransformedState(
-            _complex(rho_re, rho_im),
-            _complex(h_re, h_im),
-            _complex(rho_re - sigma * h_im, rho_im + sigma * h_re),
+            _complex(*rho),
+            _complex(*unit),
+            _complex(rho[0] + turn_re, rho[1] + turn_im),
             rho_speed,
             chi_dot,
         )

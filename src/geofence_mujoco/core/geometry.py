@@ -119,16 +119,17 @@ class StandardFrame:
         return cls(orbit.center, orbit.radius_m, rotation_rad)
 
     @cached_property
-    def _to_standard_factor(self) -> complex:
+    def to_standard_factor(self) -> complex:
+        """e^{-i phi0} / r_d: what :meth:`to_standard` multiplies (z - c_d) by [1/m]."""
         return cmath.exp(-1j * self.rotation_rad) / self.scale_m
 
     def to_standard(self, z: complex | np.ndarray) -> complex | np.ndarray:
         """World position [m] -> standard position [orbit radii]."""
-        return (z - self.origin) * self._to_standard_factor
+        return (z - self.origin) * self.to_standard_factor
 
     def from_standard(self, z_std: complex | np.ndarray) -> complex | np.ndarray:
         """Standard position [orbit radii] -> world position [m]."""
-        return z_std / self._to_standard_factor + self.origin
+        return z_std / self.to_standard_factor + self.origin
 
     def heading_to_standard(self, heading_rad: float | np.ndarray) -> float | np.ndarray:
         """World heading -> standard heading [rad]."""

@@ -43,6 +43,7 @@ import numpy as np
 from geofence_mujoco.config.fields import reject_unknown_keys
 from geofence_mujoco.config.loading import ScenarioSource, parse_scenario, scenario_from
 from geofence_mujoco.config.schema import Scenario, StartSpec
+from geofence_mujoco.core.control import cos_sin
 from geofence_mujoco.core.feasibility import heading_window, wrap_angle
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.core.wheels import WheelCommand, body_twist, turn_rate_range_radps
@@ -417,6 +418,8 @@ class GeofenceEnv(gym.Env):
             self._law_command = self._controller.command(self.measured_pose, encoder_speeds)
 
     def _observation(self) -> np.ndarray:
+        """The observation of the current measurement (its array form: :meth:`observations`;
+        change both together)."""
         xm, ym, hm = self.measured_pose
         error = complex(self.law.transformed_state(xm, ym, hm).error)
         return np.array(
@@ -445,11 +448,12 @@ class GeofenceEnv(gym.Env):
         if error is None:
             error = self.law.transformed_state(x_m, y_m, heading_rad).error
         e_re, e_im = error.real, error.imag
+        cos, sin = cos_sin(heading_rad)
         columns = (
             x_m,
             y_m,
-            np.cos(heading_rad),
-            np.sin(heading_rad),
+            cos,
+            sin,
             np.hypot(x_m - self._orbit_center.real, y_m - self._orbit_center.imag) - self._orbit_radius_m,
             self.fence.margin(x_m + 1j * y_m),
             e_re,
@@ -459,6 +463,8 @@ class GeofenceEnv(gym.Env):
         return np.stack(columns, axis=1).astype(np.float32)
 
     def _info(self, x: float, y: float, heading: float, *, saturated: bool) -> dict[str, Any]:
+        """The step's ``info`` at the true pose (its array form: :meth:`step_infos`; change both
+        together)."""
         margin = float(self.fence.margin(complex(x, y)))
         error = complex(self.law.transformed_state(x, y, heading).error)
         return {
