@@ -364,7 +364,7 @@ class GeofenceEnv(gym.Env):
         info = self._info(x, y, heading, saturated=command.saturated)
         terminated = bool(self.exited(info["fence_margin_m"]))
         truncated = self.steps >= self.max_episode_steps
-        self.end_step(terminated, truncated)
+        self.end_step(terminated or truncated)
         obs = self._observation()
         reward = self.reward(float(obs[4]), self._twist[1])
         return obs, reward, terminated, truncated, info
@@ -378,9 +378,9 @@ class GeofenceEnv(gym.Env):
         self._measure(pose)
         return pose
 
-    def end_step(self, terminated: bool, truncated: bool) -> None:
-        """Note whether the step just observed ended the episode."""
-        self._episode_over = bool(terminated or truncated)
+    def end_step(self, over: bool) -> None:
+        """Note whether the step just observed ended the episode (terminated or truncated)."""
+        self._episode_over = bool(over)
 
     @property
     def steps(self) -> int:

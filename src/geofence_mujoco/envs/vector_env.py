@@ -234,7 +234,7 @@ class GeofenceVectorEnv(VectorEnv):
         terminated = np.asarray(first.exited(values["fence_margin_m"]), dtype=bool)
         truncated = steps >= first.max_episode_steps
         for env, ended in zip(stepped, (terminated | truncated).tolist(), strict=True):
-            env.end_step(ended, False)
+            env.end_step(ended)
         self._observations[moving] = obs
         rewards[moving] = first.reward(obs[:, 4].astype(np.float64), omega)
         terminations[moving], truncations[moving] = terminated, truncated

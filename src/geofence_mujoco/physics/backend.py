@@ -144,10 +144,10 @@ def _place(
     data.qpos[adr + 3 : adr + 7] = math.cos(heading_rad / 2.0), 0.0, 0.0, math.sin(heading_rad / 2.0)
 
 
-def site_pose(data: mujoco.MjData, site: int) -> tuple[float, float, float]:
-    """(x, y, heading) of site ``site`` in ``data`` (computed kinematics) [m, m, rad]."""
-    pos, rot = data.site_xpos[site], data.site_xmat[site]
-    return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+def site_pose(xpos: np.ndarray, xmat: np.ndarray) -> tuple[float, float, float]:
+    """(x, y, heading) of a site from its computed position and flattened rotation matrix
+    (one ``MjData``'s ``site_xpos[site]`` and ``site_xmat[site]``, or a batch row's) [m, m, rad]."""
+    return float(xpos[0]), float(xpos[1]), math.atan2(xmat[3], xmat[0])
 
 
 def set_start_state(
@@ -167,7 +167,7 @@ def set_start_state(
     if not scenario.physics.start_at_speed:
         return
     speed_mps = scenario.robot.speed
-    _, _, heading = site_pose(data, ix.pose_site)
+    _, _, heading = site_pose(data.site_xpos[ix.pose_site], data.site_xmat[ix.pose_site])
     data.qvel[ix.root_dof : ix.root_dof + 2] = speed_mps * math.cos(heading), speed_mps * math.sin(heading)
     spin = speed_mps / scenario.robot.dimensions.wheel_radius_m
     data.qvel[ix.left_wheel_dof] = data.qvel[ix.right_wheel_dof] = spin
@@ -213,7 +213,7 @@ class PhysicsPlant:
 
     def pose(self) -> tuple[float, float, float]:
         """(x, y, heading) of the pose site [m, m, rad]."""
-        return site_pose(self.data, self._site)
+        return site_pose(self.data.site_xpos[self._site], self.data.site_xmat[self._site])
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Wheel surface speeds omega_wheel * radius [m/s]."""

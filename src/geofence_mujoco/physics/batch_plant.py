@@ -20,7 +20,6 @@ plant, which gives the message and the partial log.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import mujoco
@@ -81,10 +80,11 @@ class BatchPhysicsPlant:
         self._ix = arena_indices(self.model, names)
         self._start = np.empty((3, self.n_runs))
         scratch = mujoco.MjData(self.model)
+        site = self._ix.pose_site
         for i, scenario in enumerate(scenarios):
             set_start_state(self.model, scratch, names, self._ix, scenario)
             self._copy_state(i, scratch)
-            self._start[:, i] = site_pose(scratch, self._ix.pose_site)
+            self._start[:, i] = site_pose(scratch.site_xpos[site], scratch.site_xmat[site])
         dims = first.robot.dimensions
         self._radius_m = dims.wheel_radius_m
         self._separation_m = dims.wheel_separation_m
@@ -176,8 +176,7 @@ class BatchPhysicsPlant:
 
         Valid after the run's first step (before it, the row's outputs are not computed)."""
         site = self._ix.pose_site
-        pos, rot = self._site_xpos[run, site], self._site_xmat[run, site]
-        return float(pos[0]), float(pos[1]), math.atan2(rot[3], rot[0])
+        return site_pose(self._site_xpos[run, site], self._site_xmat[run, site])
 
     def run_wheel_speeds(self, run: int) -> tuple[float, float]:
         """One run's wheel surface speeds [m/s], as ``PhysicsPlant.wheel_speeds`` computes them."""

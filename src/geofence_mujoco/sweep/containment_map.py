@@ -239,7 +239,8 @@ def map_chunk(
 
 
 def in_process_threads(plan: MapPlan) -> int | None:
-    """C threads of a chunk run in this process: every CPU on physics, None on the unicycle."""
+    """C threads of a chunk run in this process: every CPU on physics, None on the unicycle
+    (which has no batch, and so does not import MuJoCo)."""
     if plan.scenario.backend != "physics":
         return None
     from geofence_mujoco.physics.batch_plant import ALL_CPUS
