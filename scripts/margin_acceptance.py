@@ -17,9 +17,14 @@ scenario and margin terms:
 
 It then tries the simplest local margin: the bounds taken over the sublevel set |E| <= e
 that the start lies in, not over the whole barrier region |E| <= delta_T
-(``assembly.sublevel_margin``). A start is accepted there if some level e in (|E(0)|, delta_T]
+(``assembly.region_margin``). A start is accepted there if some level e in (|E(0)|, delta_T]
 leaves it room, |E(0)| < e - Delta(e). The script scans :data:`SUBLEVELS` levels per start
 and reports how many starts that accepts and at which level each start's room is largest.
+
+Then the local margin (``controller.robust.local_margin``, ``loop.local_margin``): the bounds
+over the positions of each start's nominal path, for the starts the global margin refuses. It
+counts what it accepts with its shipped allowances and with each of :data:`ALLOWANCES`, to show
+how much the measured allowances (the tube, the band-time extension) decide.
 
 It also finds the largest margin, as a share of delta_T, that would still accept the issue's
 goal share of the starts:
@@ -37,7 +42,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from geofence_mujoco.loop.assembly import make_law, robust_setup, start_pose, sublevel_margin
+from geofence_mujoco.loop.assembly import (
+    make_law,
+    region_margin,
+    robust_setup,
+    start_local_margin,
+    start_pose,
+)
+from geofence_mujoco.loop.local_margin import DEFAULT_ALLOWANCE, Allowance
 from geofence_mujoco.provenance import versions
 from geofence_mujoco.sweep.plan import plan_sweep
 from geofence_mujoco.sweep.spec import load_sweep
@@ -57,6 +69,14 @@ MARGINS = {
 """Each counted margin from a run's ``MarginTerms``. ``noise_heading`` is the heading's share of
 the noise term's variance times the term, so sqrt(noise x noise_heading) is the 3-sigma term
 of the heading noise alone."""
+ALLOWANCES = (
+    Allowance(tube_m=0.05, band_time_factor=1.0, band_time_extra_s=0.0),
+    Allowance(tube_m=0.02, band_time_factor=1.5, band_time_extra_s=0.25),
+    Allowance(tube_m=0.10, band_time_factor=1.5, band_time_extra_s=0.25),
+    Allowance(tube_m=0.05, band_time_factor=1.5, band_time_extra_s=0.5),
+    Allowance(tube_m=0.05, band_time_factor=2.0, band_time_extra_s=0.5),
+)
+"""Other allowances of the local margin whose acceptance the report counts [m, -, s]."""
 SUBLEVELS = 41
 """Levels e scanned per start, evenly from |E(0)| (left out) to delta_T [-]."""
 
@@ -82,10 +102,20 @@ def sublevel_room(runs: list, ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray
     for i, run in enumerate(runs):
         delta_T = make_law(run.scenario).delta_T
         levels = np.linspace(ratio[i], 1.0, SUBLEVELS)[1:]
-        rooms = [e - sublevel_margin(run.scenario, e * delta_T).total / delta_T for e in levels]
+        rooms = [e - region_margin(run.scenario, error_abs_max=e * delta_T).total / delta_T for e in levels]
         best = int(np.argmax(rooms))
         room[i], level[i] = rooms[best], levels[best]
     return room, level
+
+
+def local_accepted(runs: list, accepted_globally: np.ndarray, allowance: Allowance) -> int:
+    """How many starts the global margin with the local margin behind it accepts."""
+    extra = sum(
+        start_local_margin(run.scenario, allowance) is not None
+        for run, ok in zip(runs, accepted_globally, strict=True)
+        if not ok
+    )
+    return int(np.sum(accepted_globally)) + extra
 
 
 def largest_margin_for(ratio: np.ndarray, share: float) -> float:
@@ -116,6 +146,14 @@ def main(argv: list[str] | None = None) -> int:
         "largest_gain_over_delta_T": float(np.max(room - full_room)),
         "levels_scanned": SUBLEVELS - 1,
     }
+    accepted_globally = ratio < 1.0 - margins["full margin"]
+    local = {
+        "accepted": local_accepted(runs, accepted_globally, DEFAULT_ALLOWANCE),
+        "allowance": DEFAULT_ALLOWANCE._asdict(),
+        "variants": [
+            {**a._asdict(), "accepted": local_accepted(runs, accepted_globally, a)} for a in ALLOWANCES
+        ],
+    }
     report = {
         "sweep": str(SWEEP.relative_to(REPO)),
         "results": str(RESULTS.relative_to(REPO)),
@@ -125,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         "largest_margin_over_delta_T_for_goal": largest_margin_for(ratio, GOAL_SHARE),
         "margin_over_delta_T": {name: [float(m.min()), float(m.max())] for name, m in margins.items()},
         "sublevel_margin": sublevel,
+        "local_margin": local,
         "versions": versions(),
     }
     args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
@@ -135,6 +174,10 @@ def main(argv: list[str] | None = None) -> int:
         f"{'sublevel margin, best level':34s} {sublevel['accepted']}/{len(indices)}; best level delta_T "
         f"for {sublevel['best_level_is_delta_T']}, largest gain {gain:.2e} delta_T"
     )
+    print(f"{'local margin (shipped allowance)':34s} {local['accepted']}/{len(indices)}")
+    for v in local["variants"]:
+        label = f"  tube {v['tube_m']:g} m, band x{v['band_time_factor']:g} + {v['band_time_extra_s']:g} s"
+        print(f"{label:34s} {v['accepted']}/{len(indices)}")
     largest = report["largest_margin_over_delta_T_for_goal"]
     print(f"largest margin accepting {100 * GOAL_SHARE:g} %: {largest:.4f} delta_T")
     return 0

@@ -241,9 +241,100 @@ def _paired(report: str, sweep: str, keys: tuple[str, ...]) -> str:
     )
 
 
+MARGIN_LOCAL = "sweeps/results/margin_evidence_local/report.json"
+TUBE = "reports/local_margin_tube.json"
+
+
+def margin_local() -> str:
+    """The global and the local margin side by side on the same starts, with the paper's law."""
+    import pyarrow.parquet as pq
+
+    def rows_of(report: str, law: str | None) -> dict:
+        table = pq.read_table(REPO / Path(report).with_name("results.parquet")).to_pylist()
+        return {
+            (r["controller.kappa"], r["robot.speed"], r["sample"]): r
+            for r in table
+            if law is None or r["law"] == law
+        }
+
+    runs = {
+        "global margin (default)": rows_of(MARGIN, "robust"),
+        "local margin (`local_margin: true`)": rows_of(MARGIN_LOCAL, None),
+        "the paper's law as printed": rows_of(MARGIN, "paper"),
+    }
+    keys = set(runs["global margin (default)"])
+    if any(set(r) != keys for r in runs.values()):
+        raise ValueError("the margin sweeps do not hold the same starts")
+    lines = [
+        "| margin | paper-feasible starts | accepted | breaches | runs above delta_T "
+        "| largest \\|E\\| / delta_T | worst fence margin [m] | residual p95 [cm] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for label, table in runs.items():
+        ran = [r for r in table.values() if r["outcome"] != "infeasible"]
+        above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
+        residual = sorted(r["final_orbit_error_m"] for r in ran)
+        p95 = residual[min(len(residual) - 1, int(0.95 * len(residual)))]
+        lines.append(
+            f"| {label} | {len(table)} | {len(ran)} ({100 * len(ran) / len(table):.1f} %) "
+            f"| {sum(r['outcome'] == 'breach' for r in ran)} | {len(above)} "
+            f"({len({r['sample'] for r in above})} starts) | {max(r['max_E_over_delta_T'] for r in ran):.4f} "
+            f"| {min(r['min_fence_margin_m'] for r in ran):+.4f} | {100 * p95:.2f} |"
+        )
+    glob, local, paper = runs.values()
+    only = [k for k in keys if glob[k]["outcome"] == "infeasible" and local[k]["outcome"] != "infeasible"]
+    neither = [k for k in keys if local[k]["outcome"] == "infeasible"]
+    breached = {
+        name: sum(paper[k]["outcome"] == "breach" for k in ks)
+        for name, ks in (("only", only), ("neither", neither))
+    }
+    both = [k for k in keys if glob[k]["outcome"] != "infeasible"]
+    same = sum(
+        all(local[k][c] == glob[k][c] for c in ("outcome", "min_fence_margin_m", "final_orbit_error_m"))
+        for k in both
+    )
+    drift = max(abs(local[k]["max_E_over_delta_T"] - glob[k]["max_E_over_delta_T"]) for k in both)
+    tube = json.loads((REPO / TUBE).read_text())
+    return (
+        "\n".join(lines)
+        + f"\n\nThe {len(both)} starts the global margin accepts ran the same in both sweeps (outcome, "
+        f"smallest fence margin and residual equal) in {same}; their largest |E| / delta_T differs by at "
+        f"most {drift:.1e}, the last bits the run log's derived columns moved by since `margin_evidence` "
+        "was run ([the evidence on the batch engine](scale.md#the-evidence-on-the-batch-engine)). "
+        f"On the same starts the paper's law breached {breached['only']} of the {len(only)} that "
+        f"only the local margin accepts and {breached['neither']} of the {len(neither)} that both margins "
+        f"refuse. On the {tube['n_runs']} runs only the local margin accepts "
+        f"(`scripts/local_margin_tube.py`, `{TUBE}`; physics, the sweep's noise, from rest), the true "
+        "path strayed at most "
+        f"{tube['max_deviation_m']:.4f} m from the region's nominal path (tube {tube['tube_m']:g} m) and "
+        f"its |rho - 1| stayed within the region's bound in {tube['region_covered']}; the true |E| "
+        f"reached e_g in {tube['reached_level']}, at most {tube['band_time_excess_max_s']:.2f} s later than "
+        f"the nominal path, and the region's path was at least {tube['region_time_over_true_band_min']:.2f} "
+        "times as long as the true band." + _above_sentence(tube)
+    )
+
+
+def _above_sentence(tube: dict) -> str:
+    """When the local margin's runs above delta_T peaked, and what they do started at speed."""
+    if not tube.get("above_delta_T"):
+        return ""
+    return (
+        f" {tube['above_delta_T']} of those runs went above delta_T, all within the first "
+        f"{1000 * tube['above_delta_T_latest_peak_s']:.0f} ms; started at speed "
+        f"(`physics.start_at_speed: true`) the same runs stay at or below "
+        f"{tube['above_delta_T_max_at_speed']:.4f} delta_T."
+    )
+
+
 HEADLINE = (
     # (row, results of, rows where, what the starts are)
     ("Möbius law + robust layer, Khepera IV", MARGIN, {"law": "robust"}, "paper-feasible"),
+    (
+        "Möbius law + robust layer with the local margin, Khepera IV",
+        MARGIN_LOCAL,
+        {},
+        "paper-feasible",
+    ),
     ("the paper's law as printed, same starts", MARGIN, {"law": "paper"}, "paper-feasible"),
     ("Möbius law + robust layer, e-puck", MARGIN_PRESETS["epuck"], {}, "paper-feasible"),
     (
@@ -429,6 +520,26 @@ def margin_acceptance() -> str:
         f"margin of at most {r['largest_margin_over_delta_T_for_goal']:.4f} delta_T; the 3-sigma noise "
         f"term is {noise:.4f} delta_T, its heading-noise part alone {heading:.4f} delta_T."
         + _sublevel_sentence(r, n)
+        + _local_sentence(r, n)
+    )
+
+
+def _local_sentence(r: dict, n: int) -> str:
+    """The local margin's line of the acceptance block: its shipped allowances and the variants."""
+    local = r.get("local_margin")
+    if local is None:
+        return ""
+
+    def allowance(a: dict) -> str:
+        return (
+            f"tube {a['tube_m']:g} m, region {a['band_time_factor']:g} x band + {a['band_time_extra_s']:g} s"
+        )
+
+    variants = "; ".join(f"{allowance(v)}: {v['accepted']}" for v in local["variants"])
+    return (
+        f" The local margin behind the global one accepts {local['accepted']} "
+        f"({100 * local['accepted'] / n:.1f} %) with its shipped allowances "
+        f"({allowance(local['allowance'])}); with other allowances: {variants}."
     )
 
 
@@ -930,8 +1041,10 @@ REPORTS = (
     ROBUST,
     MARGIN,
     *MARGIN_PRESETS.values(),
+    MARGIN_LOCAL,
     EDGE,
     ACCEPTANCE,
+    TUBE,
     BATCH_RERUN,
     "reports/cbf_tuning.json",
     "sweeps/results/compare_cbf_feasible/report.json",
@@ -1041,6 +1154,7 @@ BLOCKS = {
     "margin-paired": margin_paired,
     "margin-edge": margin_edge,
     "margin-acceptance": margin_acceptance,
+    "margin-local": margin_local,
     "map-versions": map_versions,
     "batch-rerun": batch_rerun,
     "headline": headline,

@@ -46,6 +46,16 @@ def scenario_dict(**sections) -> dict:
     return data
 
 
+def mocap_sensors(noise: bool, latency_steps: int, seed: int) -> dict:
+    """The ``sensors`` section of the property tests: 2 mm / 0.5 deg motion-capture noise or none."""
+    return {
+        "position_noise_std": 0.002 * noise,
+        "heading_noise_std_deg": 0.5 * noise,
+        "latency_steps": latency_steps,
+        "seed": seed,
+    }
+
+
 def _merge(base: dict, update: dict) -> None:
     for key, value in update.items():
         if isinstance(value, dict) and isinstance(base.get(key), dict):

@@ -20,13 +20,13 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from conftest import SCENARIOS, scenario_dict
+from conftest import SCENARIOS, mocap_sensors, scenario_dict
 from geofence_mujoco.cli.app import main
 from geofence_mujoco.config.loading import load_scenario, parse_scenario
 from geofence_mujoco.core.bounds import region_rates
 from geofence_mujoco.core.feasibility import heading_window
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.assembly import check_start, make_law, robust_setup, sublevel_margin
+from geofence_mujoco.loop.assembly import check_start, make_law, region_margin, robust_setup
 from geofence_mujoco.loop.kinematic import arc
 from geofence_mujoco.loop.robust import CourseEstimator, gain_in_force, window_rise_sq
 from geofence_mujoco.robots.plant_facts import KHEPERA_MAX_HEADING_GAIN_PER_S
@@ -172,12 +172,7 @@ def test_the_loops_own_margin_keeps_the_true_error_below_delta_T(
         geometry={"orbit": {"direction": direction}},
         robot={"speed": speed, "wheel_speed_limit": limit},
         controller={"root": root, "rate_hz": rate_hz, "kappa": kappa, "robust": {"enabled": True}},
-        sensors={
-            "position_noise_std": 0.002 * noise,
-            "heading_noise_std_deg": 0.5 * noise,
-            "latency_steps": latency,
-            "seed": seed,
-        },
+        sensors=mocap_sensors(noise, latency, seed),
     )
     try:
         scenario = parse_scenario(data)
@@ -451,15 +446,15 @@ def test_the_hold_term_bounds_the_rise_of_E_over_one_window_on_general_geometry(
 
 @pytest.mark.parametrize("name", ["khepera_noisy.yaml", "general_position_cw.yaml"])
 def test_the_sublevel_margin_at_delta_T_is_the_loops_and_shrinks_with_the_level(name):
-    """``sublevel_margin`` (``scripts/margin_acceptance.py``'s local form) is the loop's own
+    """``region_margin`` (``scripts/margin_acceptance.py``'s local form) is the loop's own
     margin over the whole barrier region, and over a smaller sublevel set its bounds shrink;
     the room e - Delta(e) it leaves still grows with e (what the report measures per start)."""
     scenario = load_scenario(SCENARIOS / name)
     delta_T = make_law(scenario).delta_T
     whole = robust_setup(scenario).margin
-    assert sublevel_margin(scenario, delta_T) == whole
+    assert region_margin(scenario, error_abs_max=delta_T) == whole
     levels = np.linspace(0.5, 1.0, 11) * delta_T
-    margins = [sublevel_margin(scenario, e) for e in levels]
+    margins = [region_margin(scenario, error_abs_max=e) for e in levels]
     assert all(a.lipschitz < b.lipschitz for a, b in itertools.pairwise(margins))
     assert all(a.law_turn_rate_max_radps < b.law_turn_rate_max_radps for a, b in itertools.pairwise(margins))
     rooms = [e - m.total for e, m in zip(levels, margins, strict=True)]

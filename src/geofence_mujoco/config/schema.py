@@ -218,6 +218,11 @@ class RobustSpec(Section):
     speed_ramp: bool = flag(True, doc="raise the forward speed at half the drive's acceleration limit")
     latency_compensation: bool = flag(True, doc="predict the pose over latency + half a hold")
     sampled_margin: bool = flag(True, doc="tightened barrier delta' = delta_T - margin (feasible set too)")
+    local_margin: bool = flag(
+        False,
+        doc="where the global margin refuses a start, take its bounds over the start's nominal "
+        "path instead (accepts more starts; the path's tube is measured, not a bound)",
+    )
     max_gain: float | str = num_or_auto(
         AUTO, doc="the gain cap; auto: what the plant and the hold follow", gt=0.0, le=MAX_GAIN, unit="1/s"
     )

@@ -98,6 +98,18 @@ def thm6_bounds(law: MobiusLaw, x_m: float, y_m: float, heading_rad: float) -> T
     )
 
 
+def pole_distance_bound(alpha_abs: float, error_abs_max: float, pole_distance_max: float | None) -> float:
+    """q >= |rho - 1| over |E| <= e: 1 + |alpha| + e (|rho| <= |alpha| + e), or the smaller
+    ``pole_distance_max`` where the region is known to be smaller in position.
+
+    rho = 1 is the image of the point at infinity (rho - 1 = (alpha^2 - 1) / (1 + alpha r),
+    eq. ``position_trnsformed_plane``), so q is how far the region reaches from it: every rate
+    of the law and the map's Lipschitz constant grow with q.
+    """
+    whole = 1.0 + alpha_abs + error_abs_max
+    return whole if pole_distance_max is None else min(whole, pole_distance_max)
+
+
 class RegionRates(NamedTuple):
     """Worst-case rates of the law's parts over the region |E| <= e (:func:`region_rates`).
 
@@ -126,6 +138,7 @@ def region_rates(
     gain_per_s: float,
     wheel_turn_rate_max_radps: float,
     speed_change_per_s: float = 0.0,
+    pole_distance_max: float | None = None,
 ) -> RegionRates:
     """Bound the law's turn rate and the rates of its parts over |E| <= ``error_abs_max``.
 
@@ -152,12 +165,15 @@ def region_rates(
         gain_per_s: the largest barrier gain g in force there [1/s].
         wheel_turn_rate_max_radps: the wheels' turn-rate range at the law's speed (inf: none) [rad/s].
         speed_change_per_s: the largest |v_dot| / v of the forward speed [1/s]; 0 at constant speed.
+        pole_distance_max: a smaller bound on q = |rho - 1| where the region is known to be
+            smaller than |E| <= e in position (the local margin, ``loop.local_margin``); the
+            bounds are monotone in q, so any q that holds over the region keeps them worst cases.
     """
     a = abs(law.geometry.alpha)
     s = abs(law.sigma)
     k = a * law.speed_std / abs(1.0 - a * a)
     rho_max = a + error_abs_max
-    q = 1.0 + rho_max
+    q = pole_distance_bound(a, error_abs_max, pole_distance_max)
     feedforward = k * q * q / s + 2.0 * k * q
     law_turn = feedforward + gain_per_s * error_abs_max / s
     turn = min(law_turn, wheel_turn_rate_max_radps)

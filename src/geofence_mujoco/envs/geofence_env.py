@@ -48,7 +48,14 @@ from geofence_mujoco.core.feasibility import heading_window, wrap_angle
 from geofence_mujoco.core.geometry import Circle
 from geofence_mujoco.core.wheels import WheelCommand, body_twist, turn_rate_range_radps
 from geofence_mujoco.errors import ConfigError, InfeasibleStartError
-from geofence_mujoco.loop.assembly import make_controller, make_drive, make_law, make_sensor, robust_setup
+from geofence_mujoco.loop.assembly import (
+    make_controller,
+    make_drive,
+    make_law,
+    make_sensor,
+    refuse_local_margin,
+    robust_setup,
+)
 from geofence_mujoco.loop.controller import Command
 from geofence_mujoco.runs.runner import make_plant
 
@@ -170,6 +177,7 @@ class GeofenceEnv(gym.Env):
         base = resolve_scenario(scenario)
         if base.controller.law != "mobius":
             raise ConfigError("controller.law", base.controller.law, "must be 'mobius' for the environment")
+        refuse_local_margin(base, "the environment")
         self._base = self.scenario = base
         self.render_mode = render_mode
         self.action_mode = action

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import NamedTuple
 
 from geofence_mujoco.config.fields import AUTO
@@ -29,6 +29,15 @@ from geofence_mujoco.errors import ConfigError, InfeasibleStartError
 from geofence_mujoco.loop.cbf_controller import CbfController, CbfSetup, cbf_h_margin
 from geofence_mujoco.loop.closed_loop import ClosedLoop, Plant
 from geofence_mujoco.loop.controller import Controller, LawController
+from geofence_mujoco.loop.kinematic import UnicyclePlant
+from geofence_mujoco.loop.local_margin import (
+    DEFAULT_ALLOWANCE,
+    Allowance,
+    LocalMargin,
+    LocalRegion,
+    local_margin,
+)
+from geofence_mujoco.loop.local_margin import HORIZON_S as LOCAL_HORIZON_S
 from geofence_mujoco.loop.prealign import PrealignLaw
 from geofence_mujoco.loop.robust import (
     RAMP_ACCEL_SHARE,
@@ -63,6 +72,10 @@ class RobustSetup(NamedTuple):
     delta_robust: float
     """The barrier delta' = delta_T - margin.total the law and the feasible set use."""
     margin: MarginTerms | None
+    local: LocalRegion | None = None
+    """Where the local margin was taken, if ``controller.robust.local_margin`` gave this start one."""
+    margin_global: MarginTerms | None = None
+    """The global margin (``margin`` itself unless the local margin replaced it)."""
 
     def to_dict(self) -> dict:
         """Plain data for ``summary.json`` and ``check --json``."""
@@ -76,6 +89,9 @@ class RobustSetup(NamedTuple):
             "delta_T": self.delta_T,
             "delta_robust": self.delta_robust,
             "margin": self.margin.to_dict() if self.margin is not None else None,
+            "margin_region": "local" if self.local is not None else "global",
+            "local_region": self.local.to_dict() if self.local is not None else None,
+            "margin_global_total": self.margin_global.total if self.margin_global is not None else None,
         }
 
 
@@ -120,28 +136,123 @@ def robust_setup(scenario: Scenario) -> RobustSetup:
     ctrl = scenario.controller
     spec = ctrl.robust
     law, facts, plant_limit, max_gain, parts = _margin_inputs(scenario)
-    margin = None
+    margin = margin_global = local = None
     delta = law.delta_T
     if parts["sampled_margin"]:
-        margin = _margin(scenario, law, facts, max_gain, parts)
+        margin = margin_global = _margin(scenario, law, facts, max_gain, parts)
         delta = law.delta_T - margin.total
         _check_barrier_left(scenario, law, margin, delta)
-    kappa_auto = ctrl.kappa == AUTO
-    # Without auto, the barrier gain at the orbit, kappa / delta^2, is the same with or without
-    # the margin: the margin moves where the barrier blows up, not how stiff the loop is (or how
-    # much noise it passes) near the orbit.
-    kappa = auto_kappa(max_gain, delta) if kappa_auto else float(ctrl.kappa) * (delta / law.delta_T) ** 2
+        if spec.local_margin:
+            found = _local_margin(scenario, law, facts, max_gain, parts, delta, DEFAULT_ALLOWANCE)
+            if found is not None:
+                margin, local = found
+                delta = law.delta_T - margin.total
+    cap = max_gain if parts["gain_cap"] else math.inf
     return RobustSetup(
         spec.enabled and ctrl.law == "mobius",
         parts,
-        kappa,
-        kappa_auto,
-        max_gain if parts["gain_cap"] else math.inf,
+        _kappa(scenario, max_gain, law.delta_T, delta),
+        ctrl.kappa == AUTO,
+        cap,
         plant_limit,
         law.delta_T,
         delta,
         margin,
+        local,
+        margin_global,
     )
+
+
+def refuse_local_margin(scenario: Scenario, what: str) -> None:
+    """Refuse ``controller.robust.local_margin`` where one law serves many starts (``what``)."""
+    if scenario.controller.robust.local_margin:
+        raise ConfigError(
+            "controller.robust.local_margin",
+            True,
+            f"must be false for {what}: the local margin belongs to one start, and {what} takes "
+            "many starts from one scenario",
+        )
+
+
+def _kappa(scenario: Scenario, max_gain: float, delta_T: float, delta: float) -> float:
+    """kappa in force with the barrier at ``delta``: auto (half the cap at the orbit), or the
+    scenario's scaled by (delta / delta_T)^2. Without auto, the barrier gain at the orbit,
+    kappa / delta^2, is the same with or without the margin: the margin moves where the barrier
+    blows up, not how stiff the loop is (or how much noise it passes) near the orbit."""
+    kappa = scenario.controller.kappa
+    return auto_kappa(max_gain, delta) if kappa == AUTO else float(kappa) * (delta / delta_T) ** 2
+
+
+def start_local_margin(scenario: Scenario, allowance: Allowance | None = None) -> LocalMargin | None:
+    """The local margin of the scenario's start (``loop.local_margin``), whether or not
+    ``controller.robust.local_margin`` is on, with its default or another ``allowance``; None
+    where it gives none (see :func:`_local_margin`)."""
+    law, facts, _, max_gain, parts = _margin_inputs(scenario)
+    level = law.delta_T - _margin(scenario, law, facts, max_gain, parts).total
+    return _local_margin(scenario, law, facts, max_gain, parts, level, allowance or DEFAULT_ALLOWANCE)
+
+
+def _local_margin(
+    scenario: Scenario,
+    law: MobiusLaw,
+    facts: PlantFacts,
+    max_gain: float,
+    parts: dict[str, bool],
+    level: float,
+    allowance: Allowance,
+) -> LocalMargin | None:
+    """The start's local margin (``loop.local_margin``) where the global one refuses it (|E(0)| >=
+    ``level``, the global delta') and the paper's law accepts it (|E(0)| < delta_T); else None."""
+    start = start_pose(scenario)
+    if not level <= abs(complex(law.transformed_state(*start).error)) < law.delta_T:
+        return None
+    cap = max_gain if parts["gain_cap"] else math.inf
+
+    def law_for(delta: float) -> MobiusLaw:
+        kappa = _kappa(scenario, max_gain, law.delta_T, delta)
+        return dataclasses.replace(_geometry_law(scenario, kappa), barrier_radius=delta, max_gain=cap)
+
+    def margin_for(pole_distance: float) -> MarginTerms:
+        return _margin(scenario, law, facts, max_gain, parts, pole_distance_max=pole_distance)
+
+    return local_margin(
+        law,
+        start[:2],
+        lambda delta: nominal_path(scenario, law_for(delta), parts),
+        margin_for,
+        level_error_abs=level,
+        hold_s=scenario.control_period_s,
+        allowance=allowance,
+    )
+
+
+def nominal_path(
+    scenario: Scenario, law: MobiusLaw, parts: dict[str, bool]
+) -> Iterator[tuple[float, float, float, float]]:
+    """The local margin's nominal rollout (``loop.local_margin.NominalPath``): the scenario's
+    robust loop under ``law`` on the ideal unicycle, with its sensor's latency and no noise,
+    for at most :data:`~geofence_mujoco.loop.local_margin.HORIZON_S`.
+
+    Course compensation is left out: it feeds the law the course of a slipping plant, and the
+    ideal unicycle's course is its heading. A physics scenario started at speed starts the
+    unicycle at its speed (``physics.start_at_speed``).
+    """
+    x, y, heading = start_pose(scenario)
+    plant = UnicyclePlant(x, y, heading, scenario.robot.dimensions.wheel_separation_m)
+    if scenario.backend == "physics" and scenario.physics.start_at_speed:
+        plant.apply(make_drive(scenario).command(scenario.robot.speed, 0.0))
+    sensor = dataclasses.replace(scenario.sensors, position_noise_std=0.0, heading_noise_std_deg=0.0)
+    quiet = dataclasses.replace(scenario, sensors=sensor)
+    controller = RobustLaw(
+        law, make_drive(scenario), **_robust_inputs(quiet, {**parts, "course_compensation": False})
+    )
+    n_steps = int(LOCAL_HORIZON_S / scenario.control_period_s) + 1
+    loop = ClosedLoop(
+        plant, make_sensor(quiet, n_steps), controller, n_steps=n_steps, dt_s=scenario.control_period_s
+    )
+    while not loop.done:
+        row = loop.step()
+        yield row.x, row.y, row.heading_rad, 0.5 * (row.v_left_mps + row.v_right_mps)
 
 
 def _margin_inputs(scenario: Scenario) -> tuple[MobiusLaw, PlantFacts, float, float, dict[str, bool]]:
@@ -158,11 +269,14 @@ def _margin_inputs(scenario: Scenario) -> tuple[MobiusLaw, PlantFacts, float, fl
     return law, facts, plant_limit, max_gain, robust_parts(scenario)
 
 
-def sublevel_margin(scenario: Scenario, error_abs_max: float) -> MarginTerms:
-    """The sampled-data margin of ``scenario`` with its bounds taken over |E| <= ``error_abs_max``
-    instead of the whole barrier region (``robust.sampled_margin``'s ``error_abs_max``)."""
+def region_margin(
+    scenario: Scenario, *, error_abs_max: float | None = None, pole_distance_max: float | None = None
+) -> MarginTerms:
+    """The sampled-data margin of ``scenario`` with its bounds taken over a smaller region than
+    the whole barrier region: the sublevel set |E| <= ``error_abs_max`` and/or the positions with
+    |rho - 1| <= ``pole_distance_max`` (``robust.sampled_margin``'s arguments of those names)."""
     law, facts, _, max_gain, parts = _margin_inputs(scenario)
-    return _margin(scenario, law, facts, max_gain, parts, error_abs_max)
+    return _margin(scenario, law, facts, max_gain, parts, error_abs_max, pole_distance_max)
 
 
 def _margin(
@@ -172,6 +286,7 @@ def _margin(
     max_gain: float,
     parts: dict[str, bool],
     error_abs_max: float | None = None,
+    pole_distance_max: float | None = None,
 ) -> MarginTerms:
     """The sampled-data margin of a scenario (:func:`~geofence_mujoco.loop.robust.sampled_margin`)."""
     robot, sensors = scenario.robot, scenario.sensors
@@ -196,6 +311,7 @@ def _margin(
         gain_per_s=gain_in_force(cap, orbit_gain, scenario.controller.barrier_floor),
         speed_change_per_s=speed_accel / robot.speed if math.isfinite(speed_accel) else 0.0,
         error_abs_max=error_abs_max,
+        pole_distance_max=pole_distance_max,
     )
 
 

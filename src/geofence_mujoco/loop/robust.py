@@ -46,7 +46,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from geofence_mujoco.core.bounds import RegionRates, region_rates
+from geofence_mujoco.core.bounds import RegionRates, pole_distance_bound, region_rates
 from geofence_mujoco.core.control import LawOutput, MobiusLaw
 from geofence_mujoco.core.feasibility import wrap_angle
 from geofence_mujoco.core.wheels import Drive, WheelCommand
@@ -157,15 +157,19 @@ class MarginTerms(NamedTuple):
         }
 
 
-def lipschitz_position(law: MobiusLaw, error_abs_max: float | None = None) -> float:
+def lipschitz_position(
+    law: MobiusLaw, error_abs_max: float | None = None, pole_distance_max: float | None = None
+) -> float:
     """max of |dE/dr| per metre of world position over |E| <= ``error_abs_max`` (delta_T).
 
     With d = 1 + alpha z, |d rho/dz| = |alpha(1 - alpha^2)| / |d|^2 and |d gamma / dr| =
     2 |alpha| / |d|; on the image side |d| = |1 - alpha^2| / |rho - 1|, and |rho - 1| <=
-    1 + |alpha| + e inside |E| <= e. Standard units are divided by r_d.
+    1 + |alpha| + e inside |E| <= e, or ``pole_distance_max`` where the region is smaller
+    (``core.bounds.pole_distance_bound``). Standard units are divided by r_d.
     """
     a = abs(law.geometry.alpha)
-    span = 1.0 + a + (law.delta_T if error_abs_max is None else error_abs_max)
+    error = law.delta_T if error_abs_max is None else error_abs_max
+    span = pole_distance_bound(a, error, pole_distance_max)
     per_std = (a * span * span + 2.0 * a * a * span) / abs(1.0 - a * a)
     return per_std / law.geometry.orbit.radius_m
 
@@ -196,6 +200,7 @@ def sampled_margin(
     gain_per_s: float,
     speed_change_per_s: float = 0.0,
     error_abs_max: float | None = None,
+    pole_distance_max: float | None = None,
 ) -> MarginTerms:
     """Delta of delta' = delta_T - Delta (see the module docstring and docs/containment.md).
 
@@ -215,11 +220,15 @@ def sampled_margin(
         error_abs_max: the level e the bounds are taken over, |E| <= e, and that |E| must stay
             below (default delta_T, the whole barrier region; a smaller e is the margin of the
             sublevel set |E| <= e, for ``scripts/margin_acceptance.py``).
+        pole_distance_max: the largest |rho - 1| of the region the robot can reach while the
+            margin matters (the local margin, ``loop.local_margin``); default: the whole region.
     """
     delta = law.delta_T if error_abs_max is None else error_abs_max
     sigma = abs(law.sigma)
-    rates = region_rates(law, delta, gain_per_s, wheel_turn_rate_max_radps, speed_change_per_s)
-    lip = lipschitz_position(law, delta)
+    rates = region_rates(
+        law, delta, gain_per_s, wheel_turn_rate_max_radps, speed_change_per_s, pole_distance_max
+    )
+    lip = lipschitz_position(law, delta, pole_distance_max)
     command_rate = rates.feedforward_rate_radps2 + gain_per_s * rates.projection_rate_per_s / sigma
     step = min(2.0 * rates.turn_rate_max_radps, command_rate * hold_s)
     # The lag was identified on a turn-rate step of its own size; a larger step takes as long

@@ -329,7 +329,23 @@ def margin_lines(robust: dict[str, Any]) -> list[str]:
         f"  condition        g H = {m['gain_horizon']:.3g} {'<=' if holds else '>'} {MAX_GAIN_HORIZON:g} "
         f"(one sampled correction does not overshoot): {verdict}"
     )
-    return lines
+    return lines + local_margin_lines(robust)
+
+
+def local_margin_lines(robust: dict[str, Any]) -> list[str]:
+    """``check``'s lines on the local margin (``controller.robust.local_margin``), if it applies."""
+    region = robust.get("local_region")
+    if region is None:
+        return []
+    share = region["pole_distance_max"] / region["pole_distance_whole"]
+    return [
+        f"  local margin     over the start's nominal path: |rho - 1| <= {region['pole_distance_max']:.4g} "
+        f"({100.0 * share:.0f} % of the whole region's {region['pole_distance_whole']:.4g}); the global "
+        f"margin {robust['margin_global_total']:.3g} refuses this start",
+        f"  local region     {region['path_length_m']:.3g} m of path in {region['band_time_s']:.3g} s, until "
+        f"|E| + margin <= {region['level_error_abs']:.4g} (the global delta'), widened by "
+        f"{region['tube_m']:g} m (measured allowance, not a bound)",
+    ]
 
 
 def format_report(result: CheckResult) -> str:

@@ -129,8 +129,10 @@ class RunSummary(_Result):
     realtime_factor: float = _key("simulated time / wall_time_s")
     robust: dict[str, Any] = _key(
         "the robust layer: each part on or off, kappa in force, max_gain_per_s, delta_robust, "
-        "each margin term, the final slip estimate course_tau_slip_s (CBF law: law cbf, its parts, "
-        "the gains in force, h_margin_m2 and its terms)"
+        "each margin term, margin_region (global, or local where controller.robust.local_margin "
+        "gave the start its own), local_region (where that margin was taken) and "
+        "margin_global_total, the final slip estimate course_tau_slip_s (CBF law: law cbf, its "
+        "parts, the gains in force, h_margin_m2 and its terms)"
     )
     cbf_active_fraction: float | None = _key(
         "CBF law: share of law steps where the barrier constraint moved the command (absent for "

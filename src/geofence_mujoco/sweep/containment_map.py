@@ -47,6 +47,7 @@ from geofence_mujoco.errors import (
     InfeasibleStartError,
     plural,
 )
+from geofence_mujoco.loop.assembly import refuse_local_margin
 from geofence_mujoco.runs.output import atomic_directory, unwritable
 from geofence_mujoco.runs.resources import check_map_budget
 from geofence_mujoco.runs.runlog import dumps_json
@@ -140,6 +141,7 @@ def plan_map(
         raise ConfigError(
             "controller.law", scenario.controller.law, "must be 'mobius': a map runs the Möbius law only"
         )
+    refuse_local_margin(scenario, "a map")
     batch.check_batchable(scenario, physics=True)
     shared = batch.law_setup(scenario)
     fence = scenario.geometry.fence

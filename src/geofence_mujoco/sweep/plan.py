@@ -194,6 +194,8 @@ def _plan_run(
         no_heading = infeasible is not None
         redraws = draw.redraws if sampler.redraw else None
     if infeasible is None:
+        if scenario.controller.robust.local_margin:
+            law = make_law(scenario)  # the local margin is the drawn start's own
         try:
             check_start(scenario, law)
         except InfeasibleStartError as err:

@@ -107,7 +107,8 @@ def chunk_shape(scenario: Scenario) -> ChunkShape:
 
 @dataclass(frozen=True)
 class LawSetup:
-    """What runs that differ only in start pose, seed and name share: law, robust setup, numbers."""
+    """What runs that differ only in start pose (not with the local margin: ``law_key``), seed and
+    name share: law, robust setup, numbers."""
 
     law: MobiusLaw
     setup: RobustSetup
@@ -131,6 +132,7 @@ def law_key(scenario: Scenario) -> tuple:
         sensors.position_noise_std,
         sensors.heading_noise_std_deg,
         sensors.latency_steps,
+        robot.start if scenario.controller.robust.local_margin else None,
     )
 
 
