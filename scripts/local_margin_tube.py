@@ -11,9 +11,10 @@ sweep does, until its true |E| has fallen to the global margin's level e_g (at m
 * the largest distance from a true position to the region's nominal path (its sample
   positions, up to the region's end) [m];
 * whether the true |rho - 1| stayed within the region's bound (what the margin used);
-* how long the true and the nominal path took to reach e_g (the largest excess of the true
+* how long the true and the nominal path took to fall to e_g (the largest excess of the true
   time, the largest ratio on bands of 1 s or more, and how much longer the region's path is
-  than the true band, at least);
+  than the true band, at least; the region's own exit sample, where |E| plus the local margin
+  falls to e_g, is later than the nominal path's fall to e_g);
 * for the runs whose true |E| went above delta_T: when it peaked, and its largest value when
   the same run starts at speed (``physics.start_at_speed: true``, no launch from rest).
 
@@ -52,7 +53,10 @@ def measure(run) -> dict:
     hold_s = scenario.control_period_s
     n_region = round(region.region_time_s / hold_s) + 1
     path = nominal_path(scenario, law, robust_parts(scenario))
-    nominal = np.array([p[:2] for p in itertools.islice(path, n_region)])
+    nominal = np.array([p[:3] for p in itertools.islice(path, n_region)])
+    nominal_error = np.abs(law.transformed_state(*nominal.T).error)
+    nominal_below = np.flatnonzero(nominal_error <= region.level_error_abs)
+    nominal = nominal[:, :2]
     sim = simulate(dataclasses.replace(scenario, duration=DURATION_S))
     error = sim.cols["E_abs"]
     below = np.flatnonzero(error <= region.level_error_abs)
@@ -71,7 +75,8 @@ def measure(run) -> dict:
         "peak_time_s": float(peak * hold_s),
         "max_E_over_delta_T_at_speed": at_speed,
         "E0_over_delta_T": float(error[0] / law.delta_T),
-        "band_time_nominal_s": region.band_time_s,
+        "band_time_nominal_s": float(nominal_below[0] * hold_s) if nominal_below.size else None,
+        "exit_time_s": region.band_time_s,
         "band_time_true_s": float(end * hold_s) if below.size else None,
         "region_time_s": region.region_time_s,
         "max_deviation_m": float(gaps.max()),
@@ -90,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [measure(r) for r in runs]
     deviation = np.array([r["max_deviation_m"] for r in rows])
     covered = sum(r["pole_distance_true_max"] <= r["pole_distance_region"] for r in rows)
-    reached = [r for r in rows if r["band_time_true_s"] is not None]
+    reached = [r for r in rows if None not in (r["band_time_true_s"], r["band_time_nominal_s"])]
     above = [r for r in rows if r["max_E_over_delta_T"] >= 1.0]
     report = {
         "sweep": str(SWEEP.relative_to(REPO)),
@@ -101,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         "region_covered": int(covered),
         "reached_level": len(reached),
         "longest_band_time_true_s": max((r["band_time_true_s"] for r in reached), default=None),
-        "longest_band_time_nominal_s": max(r["band_time_nominal_s"] for r in rows),
+        "longest_band_time_nominal_s": max((r["band_time_nominal_s"] for r in reached), default=None),
         "band_time_excess_max_s": max(
             (r["band_time_true_s"] - r["band_time_nominal_s"] for r in reached), default=None
         ),

@@ -149,9 +149,9 @@ def main(argv: list[str] | None = None) -> int:
     accepted_globally = ratio < 1.0 - margins["full margin"]
     local = {
         "accepted": local_accepted(runs, accepted_globally, DEFAULT_ALLOWANCE),
-        "allowance": DEFAULT_ALLOWANCE._asdict(),
+        "allowance": DEFAULT_ALLOWANCE.to_dict(),
         "variants": [
-            {**a._asdict(), "accepted": local_accepted(runs, accepted_globally, a)} for a in ALLOWANCES
+            {**a.to_dict(), "accepted": local_accepted(runs, accepted_globally, a)} for a in ALLOWANCES
         ],
     }
     report = {

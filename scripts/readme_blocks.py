@@ -274,7 +274,7 @@ def margin_local() -> str:
         ran = [r for r in table.values() if r["outcome"] != "infeasible"]
         above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
         residual = sorted(r["final_orbit_error_m"] for r in ran)
-        p95 = residual[min(len(residual) - 1, int(0.95 * len(residual)))]
+        p95 = _p95(residual)
         lines.append(
             f"| {label} | {len(table)} | {len(ran)} ({100 * len(ran) / len(table):.1f} %) "
             f"| {sum(r['outcome'] == 'breach' for r in ran)} | {len(above)} "
@@ -312,6 +312,11 @@ def margin_local() -> str:
         f"the nominal path, and the region's path was at least {tube['region_time_over_true_band_min']:.2f} "
         "times as long as the true band." + _above_sentence(tube)
     )
+
+
+def _p95(ordered: list[float]) -> float:
+    """The 95th percentile of sorted values, as the sweeps' tables take it (no interpolation)."""
+    return ordered[min(len(ordered) - 1, int(0.95 * len(ordered)))]
 
 
 def _above_sentence(tube: dict) -> str:
@@ -374,7 +379,7 @@ def headline() -> str:
         table = [r for r in pq.read_table(file).to_pylist() if all(r[k] == v for k, v in where.items())]
         ran = [r for r in table if r["outcome"] in ("contained", "breach")]
         residual = sorted(r["final_orbit_error_m"] for r in ran)
-        p95 = f"{100 * residual[min(len(residual) - 1, int(0.95 * len(residual)))]:.2f}" if residual else "-"
+        p95 = f"{100 * _p95(residual):.2f}" if residual else "-"
         accepted = len(table) - sum(r["outcome"] == "infeasible" for r in table)
         rows.append(
             (
@@ -387,7 +392,26 @@ def headline() -> str:
             )
         )
     header = ("law, robot", "starts", "accepted", "breaches", "residual p95 [cm]", "sweep")
-    return _table(header, rows)
+    return _table(header, rows) + _headline_local_note()
+
+
+def _headline_local_note() -> str:
+    """Under the headline: what the local margin's runs did to |E| (its own claim), not only the fence."""
+    import pyarrow.parquet as pq
+
+    file = REPO / Path(MARGIN_LOCAL).with_name("results.parquet")
+    if not file.exists():
+        return ""
+    ran = [r for r in pq.read_table(file).to_pylist() if r["outcome"] != "infeasible"]
+    above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
+    if not above:
+        return ""
+    return (
+        f"\n\nWith the local margin, {len(above)} of the {len(ran)} runs went above delta_T (largest "
+        f"|E| / delta_T {max(r['max_E_over_delta_T'] for r in above):.4f}), at the launch from rest, and "
+        "stayed inside the fence: the local margin is not a bound "
+        "([the local margin](docs/evidence.md#the-local-margin))."
+    )
 
 
 CBF_LAWS = (

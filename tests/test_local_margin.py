@@ -15,16 +15,18 @@ from hypothesis import strategies as st
 from conftest import SCENARIOS, mocap_sensors, scenario_dict
 from geofence_mujoco.config.loading import load_scenario, parse_scenario
 from geofence_mujoco.core.feasibility import heading_window
-from geofence_mujoco.errors import ConfigError, InfeasibleStartError
+from geofence_mujoco.errors import ConfigError, InfeasibleStartError, ModelError
 from geofence_mujoco.loop.assembly import (
     check_start,
     make_law,
     nominal_path,
+    ramp_accel_mps2,
     region_margin,
     robust_parts,
     robust_setup,
+    scenario_plant_facts,
 )
-from geofence_mujoco.loop.local_margin import pole_distance_over_disc
+from geofence_mujoco.loop.local_margin import DEFAULT_ALLOWANCE, Allowance, pole_distance_over_disc
 from geofence_mujoco.runs.check_report import a_priori, format_report
 from geofence_mujoco.runs.runner import run_scenario, simulate
 from test_batch_properties import random_law, random_poses
@@ -144,12 +146,35 @@ def _start(scenario):
     return s.x, s.y, math.radians(s.heading_deg)
 
 
-def test_check_prints_the_local_region():
-    band = _band_start(
-        load_scenario(EXPERIMENT, [*NOISE, *LOCAL]), 1.2944689652358932, 0.6685520818254731, 0.5
-    )
+def test_check_says_what_the_local_margin_does_for_the_start():
+    """``check`` prints the region of a local margin (its exit and region times, not a speed),
+    and a note for each case: a local margin, none for a start it was tried on, and the key
+    doing nothing without a sampled margin."""
+    base = load_scenario(EXPERIMENT, [*NOISE, *LOCAL])
+    band = _band_start(base, *BAND_XY, 0.5)
+    region = robust_setup(band).local
     text = format_report(a_priori(band))
-    assert "local margin" in text and "not a bound" in text and "the global margin" in text
+    times = (
+        f"after {region.band_time_s:.3g} s; the region holds the path's first {region.region_time_s:.3g} s"
+    )
+    assert times in text
+    assert "this start's margin is local" in text and "not a bound" in text
+    refused = _band_start(base, *BAND_XY, 0.05)
+    assert robust_setup(refused).local is None
+    assert "the local margin gives this start none" in format_report(a_priori(refused))
+    assert a_priori(base).local_margin_warnings == ()
+    off = load_scenario(EXPERIMENT, [*LOCAL, "controller.robust.sampled_margin=false"])
+    assert "does nothing" in format_report(a_priori(off))
+    assert a_priori(load_scenario(EXPERIMENT)).local_margin_warnings == ()
+
+
+@pytest.mark.parametrize(
+    "field", [{"tube_m": -0.01}, {"band_time_factor": 0.9}, {"band_time_extra_s": math.inf}], ids=str
+)
+def test_an_allowance_refuses_values_that_would_break_the_region(field):
+    with pytest.raises(ModelError) as err:
+        Allowance(**field)
+    assert next(iter(field)) in str(err.value)
 
 
 @pytest.mark.parametrize("what", ["env", "map"])
@@ -175,7 +200,6 @@ def test_one_law_for_many_starts_refuses_the_local_margin(what):
 @given(
     rate_hz=st.sampled_from([20, 50, 100]),
     latency=st.sampled_from([0, 1]),
-    noise=st.booleans(),
     root=st.sampled_from(["small", "large"]),
     direction=st.sampled_from(["ccw", "cw"]),
     position=st.tuples(st.floats(0.0, 1.0), st.floats(-math.pi, math.pi)),
@@ -183,16 +207,17 @@ def test_one_law_for_many_starts_refuses_the_local_margin(what):
     seed=st.integers(0, 2**16),
 )
 def test_a_start_only_the_local_margin_accepts_keeps_the_true_error_below_delta_T(
-    rate_hz, latency, noise, root, direction, position, share, seed
+    rate_hz, latency, root, direction, position, share, seed
 ):
-    """On the ideal unicycle with its hold, latency and noise: a start in the band the global
-    margin refuses, if the local margin accepts it, keeps the true |E| below delta_T (about one
-    band start in five gets a local margin on this plant; the others stay refused)."""
+    """On the ideal unicycle with its hold, latency and motion-capture noise: a start in the band
+    the global margin refuses, if the local margin accepts it, keeps the true |E| below delta_T
+    (about one band start in five gets a local margin on this plant; the others stay refused).
+    Noise is always on: without it the run is the nominal path the margin was taken on."""
     data = scenario_dict(
         duration=10.0,
         geometry={"orbit": {"direction": direction}},
         controller={"root": root, "rate_hz": rate_hz, "robust": {"enabled": True, "local_margin": True}},
-        sensors=mocap_sensors(noise, latency, seed),
+        sensors=mocap_sensors(True, latency, seed),
     )
     try:
         scenario = parse_scenario(data)
@@ -225,6 +250,9 @@ def test_batch_runs_with_the_local_margin_keep_each_starts_own_law():
     deltas = [p.shared.setup.delta_robust for p in prepared]
     assert deltas == [robust_setup(first).delta_robust, robust_setup(second).delta_robust]
     assert deltas[0] != deltas[1] and len(cache) == 2
+    rolling = dataclasses.replace(first, physics=dataclasses.replace(first.physics, start_at_speed=True))
+    batch.prepare(rolling, cache)
+    assert len(cache) == 3, "a start at speed has its own nominal path, so its own law"
 
 
 @pytest.mark.slow
@@ -247,3 +275,71 @@ def test_a_sweep_plans_each_start_with_its_own_margin(tmp_path):
         assert (run.infeasible is None) == (error0 < setup.delta_robust), run.index
         local += setup.local is not None
     assert local > 0
+
+
+def test_the_region_is_the_nominal_path_up_to_the_read_ahead_of_its_exit():
+    """The local region's bookkeeping against an independent reading of the docstring: the exit
+    is the first sample k with |E_k| + Delta <= e_g, where Delta is taken over the path up to
+    sample ceil(1.5 k + 0.25 s / h) widened by the tube plus each sample's travel; the region's
+    times, length, q and margin are those of that prefix."""
+    band = _band_start(load_scenario(EXPERIMENT, [*NOISE, *LOCAL]), *BAND_XY, 0.4)
+    setup = robust_setup(band)
+    law = make_law(band, setup)
+    region, a, h = setup.local, DEFAULT_ALLOWANCE, band.control_period_s
+    path = list(itertools.islice(nominal_path(band, law, robust_parts(band)), 4000))
+    xs, ys, hs, vs = (np.array(c) for c in zip(*path, strict=True))
+    state = law.transformed_state(xs, ys, hs)
+    errors, qs = np.abs(state.error), np.abs(state.rho - 1.0)
+    discs = [pole_distance_over_disc(law, q, a.tube_m + abs(v) * h) for q, v in zip(qs, vs, strict=True)]
+    for k in range(len(path)):
+        n = math.ceil(a.band_time_factor * k + a.band_time_extra_s / h - 1e-9)
+        q_region = max(discs[: n + 1])
+        margin = region_margin(band, pole_distance_max=q_region)
+        assert errors[: n + 1].max() + margin.total < law.delta_T
+        if errors[k] + margin.total <= region.level_error_abs:
+            break
+    assert k > 0, "the start exits at once: the test would not see the read-ahead"
+    assert region.band_time_s == pytest.approx(k * h) and region.region_time_s == pytest.approx(n * h)
+    assert region.path_length_m == pytest.approx(float(np.sum(np.abs(vs[:n]))) * h)
+    # numpy's complex abs may differ from Python's in the last bit
+    assert region.pole_distance_max == pytest.approx(q_region, rel=1e-12)
+    assert setup.margin.total == pytest.approx(margin.total, rel=1e-12)
+    assert region.peak_error_abs == pytest.approx(errors[: n + 1].max(), rel=1e-12)
+
+
+@pytest.mark.parametrize("at_speed", [False, True])
+def test_the_nominal_path_starts_as_the_physics_robot_does(at_speed):
+    """From rest the nominal path's first hold is the speed ramp's first step; with
+    ``physics.start_at_speed`` it is already rolling at the robot's speed."""
+    scenario = load_scenario(EXPERIMENT, [f"physics.start_at_speed={str(at_speed).lower()}"])
+    law = make_law(scenario)
+    first = next(nominal_path(scenario, law, robust_parts(scenario)))
+    ramp = assembly_ramp(scenario)
+    expected = (
+        scenario.robot.speed if at_speed else min(scenario.robot.speed, ramp * scenario.control_period_s)
+    )
+    assert first[3] == pytest.approx(expected)
+
+
+def assembly_ramp(scenario):
+    from geofence_mujoco.loop.assembly import robust_parts
+
+    return ramp_accel_mps2(scenario_plant_facts(scenario), robust_parts(scenario))
+
+
+def test_the_docs_quote_the_shipped_allowances():
+    """docs/containment.md types the local margin's parameters in its derivation; they must be the
+    module's (a changed constant fails here until the page says so)."""
+    from geofence_mujoco.loop import local_margin as lm
+
+    text = (SCENARIOS.parent / "docs" / "containment.md").read_text(encoding="utf-8")
+    section = text[text.index("### The local margin") :]
+    for quoted in (
+        f"{lm.BAND_TIME_FACTOR:g} k + {lm.BAND_TIME_EXTRA_S:g} s / h",
+        f"within {lm.TUBE_M:g} m plus one hold's travel",
+        f"the {lm.TUBE_M:g} m tube and the band-time extension",
+        f"extension {lm.BAND_TIME_FACTOR:g} x + {lm.BAND_TIME_EXTRA_S:g} s",
+        f"for at most {lm.HORIZON_S:g} s",
+        f"at most {lm.MAX_FIXED_POINT_ROUNDS} rollouts",
+    ):
+        assert quoted in section, quoted

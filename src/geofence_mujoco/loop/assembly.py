@@ -89,7 +89,7 @@ class RobustSetup(NamedTuple):
             "delta_T": self.delta_T,
             "delta_robust": self.delta_robust,
             "margin": self.margin.to_dict() if self.margin is not None else None,
-            "margin_region": "local" if self.local is not None else "global",
+            "margin_region": None if self.margin is None else "local" if self.local is not None else "global",
             "local_region": self.local.to_dict() if self.local is not None else None,
             "margin_global_total": self.margin_global.total if self.margin_global is not None else None,
         }
@@ -186,8 +186,10 @@ def _kappa(scenario: Scenario, max_gain: float, delta_T: float, delta: float) ->
 def start_local_margin(scenario: Scenario, allowance: Allowance | None = None) -> LocalMargin | None:
     """The local margin of the scenario's start (``loop.local_margin``), whether or not
     ``controller.robust.local_margin`` is on, with its default or another ``allowance``; None
-    where it gives none (see :func:`_local_margin`)."""
+    where it gives none (see :func:`_local_margin`) or the sampled margin is off."""
     law, facts, _, max_gain, parts = _margin_inputs(scenario)
+    if not parts["sampled_margin"]:
+        return None
     level = law.delta_T - _margin(scenario, law, facts, max_gain, parts).total
     return _local_margin(scenario, law, facts, max_gain, parts, level, allowance or DEFAULT_ALLOWANCE)
 

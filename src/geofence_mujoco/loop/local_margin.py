@@ -4,7 +4,7 @@ Pure numpy. The global margin (``loop.robust.sampled_margin``) takes the law's r
 the map's Lipschitz constant over the whole barrier region |E| <= delta_T. They all grow with
 q = |rho - 1|, the distance from the image of the point at infinity
 (``core.bounds.pole_distance_bound``), and q ranges over a factor of up to
-(1 + |alpha| + delta_T) / (1 - |alpha| - delta_T) across that region. A start the global margin
+(1 + |alpha| + delta_T) / (||alpha| - 1| - delta_T) across that region. A start the global margin
 refuses has |E(0)| within that margin of delta_T. It needs a margin only until |E| has fallen to
 the level the global margin accepts, e_g = delta_T - Delta_global: from there on the run is
 one the global margin covers. Until then it is near its start in position, where q can be far
@@ -34,11 +34,14 @@ What is a bound and what is not (docs/containment.md, "The local margin"):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from geofence_mujoco.core.control import MobiusLaw
+from geofence_mujoco.errors import ModelError
 from geofence_mujoco.loop.robust import MarginTerms
 
 TUBE_M = 0.05
@@ -64,12 +67,30 @@ NominalPath = Callable[[float], Iterator[tuple[float, float, float, float]]]
 (x [m], y [m], heading [rad], speed [m/s]), one hold apart, for at most the horizon."""
 
 
-class Allowance(NamedTuple):
+@dataclass(frozen=True)
+class Allowance:
     """The measured allowances that turn the nominal path into the local region (none is a bound)."""
 
     tube_m: float = TUBE_M
     band_time_factor: float = BAND_TIME_FACTOR
     band_time_extra_s: float = BAND_TIME_EXTRA_S
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.tube_m) and self.tube_m >= 0.0):
+            raise ModelError("must be a finite number >= 0 [m]", quantity="tube_m", value=self.tube_m)
+        if not (math.isfinite(self.band_time_factor) and self.band_time_factor >= 1.0):
+            # Below 1 the candidate exits k = floor((n - extra) / factor) would skip samples.
+            raise ModelError(
+                "must be a finite number >= 1", quantity="band_time_factor", value=self.band_time_factor
+            )
+        if not (math.isfinite(self.band_time_extra_s) and self.band_time_extra_s >= 0.0):
+            raise ModelError(
+                "must be a finite number >= 0 [s]", quantity="band_time_extra_s", value=self.band_time_extra_s
+            )
+
+    def to_dict(self) -> dict:
+        """Plain data for reports."""
+        return dataclasses.asdict(self)
 
 
 DEFAULT_ALLOWANCE = Allowance()
@@ -90,12 +111,12 @@ class LocalRegion(NamedTuple):
     pole_distance_whole: float
     """1 + |alpha| + delta_T: the global margin's q [-]."""
     band_time_s: float
-    """Time the nominal path took to reach the global margin's level [s]."""
+    """Time of the exit sample k: the nominal |E| plus the local margin first at or below e_g [s]."""
     region_time_s: float
-    """How much of the nominal path the region holds: :data:`BAND_TIME_FACTOR` x the band time
-    + :data:`BAND_TIME_EXTRA_S` [s]."""
+    """Time of the last sample the region holds, ceil(band_time_factor k + band_time_extra_s /
+    h) holds after the start [s]."""
     path_length_m: float
-    """Length of that path [m]."""
+    """Length of the nominal path from the start to that sample [m]."""
     peak_error_abs: float
     """max |E| at its samples (standard units) [-]."""
     level_error_abs: float
@@ -151,9 +172,9 @@ def local_margin(
     The law's barrier delta' = delta_T - Delta changes the rollout a little (through kappa and
     the knee of the capped gain), so the rollout is repeated with the barrier its own margin
     gives until the margin stops changing (at most :data:`MAX_FIXED_POINT_ROUNDS` rollouts);
-    with the gain cap binding near the barrier the second rollout repeats the first.
+    where the gain cap binds all through the band the second rollout repeats the first.
     """
-    q_start = _pole_distance(law, *start_xy_m)
+    _, q_start = _error_and_pole_distance(law, *start_xy_m, 0.0)
     total = margin_for(pole_distance_over_disc(law, q_start, allowance.tube_m)).total
     for _ in range(MAX_FIXED_POINT_ROUNDS):
         if total >= law.delta_T:
@@ -169,9 +190,12 @@ def local_margin(
     return None
 
 
-def _pole_distance(law: MobiusLaw, x_m: float, y_m: float) -> float:
-    """|rho - 1| at a world position."""
-    return abs(complex(law.transformed_state(x_m, y_m, 0.0).rho) - 1.0)
+def _error_and_pole_distance(
+    law: MobiusLaw, x_m: float, y_m: float, heading_rad: float
+) -> tuple[float, float]:
+    """(|E|, |rho - 1|) of a world pose."""
+    state = law.transformed_state(x_m, y_m, heading_rad)
+    return abs(complex(state.error)), abs(complex(state.rho) - 1.0)
 
 
 def _rollout(
@@ -196,14 +220,13 @@ def _rollout(
     q_start = q_region = peak = path_m = 0.0
     last_candidate = -1
     for step, (x, y, heading, speed_mps) in enumerate(path):
-        state = law.transformed_state(x, y, heading)
-        errors.append(abs(complex(state.error)))
-        q = abs(complex(state.rho) - 1.0)
+        error, q = _error_and_pole_distance(law, x, y, heading)
+        errors.append(error)
         q_start = q if step == 0 else q_start
         travel_m = abs(speed_mps) * hold_s
         # Every point within the tube plus this hold's travel of a sample.
         q_region = max(q_region, pole_distance_over_disc(law, q, tube_m + travel_m))
-        peak = max(peak, errors[-1])
+        peak = max(peak, error)
         candidate = math.floor((step - extra_steps) / allowance.band_time_factor)
         if candidate > last_candidate:
             last_candidate = candidate
@@ -217,7 +240,7 @@ def _rollout(
                     pole_distance_whole=1.0 + abs(law.geometry.alpha) + delta_T,
                     band_time_s=candidate * hold_s,
                     region_time_s=step * hold_s,
-                    path_length_m=path_m + travel_m,
+                    path_length_m=path_m,
                     peak_error_abs=peak,
                     level_error_abs=level,
                     tube_m=tube_m,

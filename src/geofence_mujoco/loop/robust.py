@@ -98,7 +98,8 @@ class MarginTerms(NamedTuple):
     """
 
     lipschitz: float
-    """max |dE/dr| over |E| <= delta_T, per metre of position [1/m]."""
+    """max |dE/dr| over the region the bounds are taken over (|E| <= delta_T, or smaller:
+    ``sampled_margin``'s ``error_abs_max`` and ``pole_distance_max``), per metre of position [1/m]."""
     noise_position: float
     noise_heading: float
     noise: float

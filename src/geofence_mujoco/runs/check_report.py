@@ -15,12 +15,15 @@ from geofence_mujoco.core.wheels import turn_rate_range_radps
 from geofence_mujoco.loop.assembly import (
     MARGIN_KEYS,
     ROBUST_PARTS,
+    RobustSetup,
     cbf_setup,
     make_cbf_law,
     make_law,
     robust_setup,
     start_pose,
 )
+from geofence_mujoco.loop.local_margin import DEFAULT_ALLOWANCE
+from geofence_mujoco.loop.local_margin import HORIZON_S as LOCAL_HORIZON_S
 from geofence_mujoco.loop.robust import MAX_GAIN_HORIZON, NOISE_SIGMAS, MarginTerms
 from geofence_mujoco.robots.layout import slide_accel_mps2, tip_accel_mps2
 from geofence_mujoco.robots.presets import PRESETS
@@ -138,10 +141,40 @@ def margin_warnings(margin: MarginTerms | None) -> list[str]:
     return warnings
 
 
+def local_margin_warnings(scenario: Scenario, setup: RobustSetup) -> list[str]:
+    """What ``controller.robust.local_margin: true`` does for this start, where it matters: nothing
+    without a sampled margin; no margin for a start it was tried on; or a margin that rests on
+    measured allowances (``loop.local_margin``)."""
+    if not scenario.controller.robust.local_margin:
+        return []
+    if setup.margin is None:
+        return [
+            "controller.robust.local_margin is on but does nothing: no sampled margin is in force "
+            "(controller.robust.enabled, controller.robust.sampled_margin, controller.law)"
+        ]
+    if setup.local is not None:
+        allowance = DEFAULT_ALLOWANCE
+        return [
+            f"this start's margin is local ({setup.margin.total:.3g}, the global one "
+            f"{setup.margin_global.total:.3g}): it rests on measured allowances "
+            f"({allowance.tube_m:g} m tube, {allowance.band_time_factor:g} x band + "
+            f"{allowance.band_time_extra_s:g} s), not a bound"
+        ]
+    law = make_law(scenario, setup)
+    error0 = abs(complex(law.transformed_state(*start_pose(scenario)).error))
+    if setup.delta_robust <= error0 < law.delta_T:
+        return [
+            "the local margin gives this start none: its nominal path leaves no room below delta_T, "
+            f"or does not fall to the global delta' within {LOCAL_HORIZON_S:g} s"
+        ]
+    return []
+
+
 def run_warnings(scenario: Scenario) -> list[str]:
-    """What ``run`` and ``compare`` print before a run: :func:`robot_warnings` and
-    :func:`margin_warnings`."""
-    return robot_warnings(scenario) + margin_warnings(robust_setup(scenario).margin)
+    """What ``run`` and ``compare`` print before a run: :func:`robot_warnings`,
+    :func:`margin_warnings` and :func:`local_margin_warnings`."""
+    setup = robust_setup(scenario)
+    return robot_warnings(scenario) + margin_warnings(setup.margin) + local_margin_warnings(scenario, setup)
 
 
 def a_priori(scenario: Scenario) -> CheckResult:
@@ -212,6 +245,7 @@ def a_priori(scenario: Scenario) -> CheckResult:
         "estimate_time_s": estimate.time_s,
         "estimate_memory_bytes": int(estimate.memory_bytes),
         "robot_warnings": tuple(robot_warnings(scenario)),
+        "local_margin_warnings": tuple(local_margin_warnings(scenario, setup)),
     }
     if feasible:
         b = thm6_bounds(law, x, y, heading)
@@ -342,9 +376,10 @@ def local_margin_lines(robust: dict[str, Any]) -> list[str]:
         f"  local margin     over the start's nominal path: |rho - 1| <= {region['pole_distance_max']:.4g} "
         f"({100.0 * share:.0f} % of the whole region's {region['pole_distance_whole']:.4g}); the global "
         f"margin {robust['margin_global_total']:.3g} refuses this start",
-        f"  local region     {region['path_length_m']:.3g} m of path in {region['band_time_s']:.3g} s, until "
-        f"|E| + margin <= {region['level_error_abs']:.4g} (the global delta'), widened by "
-        f"{region['tube_m']:g} m (measured allowance, not a bound)",
+        f"  local region     |E| + margin <= {region['level_error_abs']:.4g} (the global delta') after "
+        f"{region['band_time_s']:.3g} s; the region holds the path's first {region['region_time_s']:.3g} s "
+        f"({region['path_length_m']:.3g} m), widened by {region['tube_m']:g} m (measured allowances, "
+        "not bounds)",
     ]
 
 
@@ -423,6 +458,7 @@ def format_report(result: CheckResult) -> str:
             + (" (the gain cap holds it there)" if robust["gain_cap"] else "; expect chatter or a breach")
         )
     lines += [f"WARNING            {warning}" for warning in report["robot_warnings"]]
+    lines += [f"note               {warning}" for warning in report["local_margin_warnings"]]
     lines.append(f"note               {report['kappa_note']}")
     need = describe_need(result.estimate_time_s, result.estimate_memory_bytes)
     lines.append(f"run estimate       {need} (without video)")

@@ -220,6 +220,11 @@ class CheckResult(_Result):
         "what the robot cannot do here, known in advance (a body crossing the fence; on physics: tip, slide)",
         default=(),
     )
+    local_margin_warnings: tuple[str, ...] = _key(
+        "what controller.robust.local_margin does for this start when it is on: nothing (no "
+        "sampled margin), none for this start, or a margin over measured allowances",
+        default=(),
+    )
     cbf: dict[str, Any] | None = _key(
         "CBF law only: feasible_start (h_c(0) >= h_margin, constraint met), h0_m2, heading_window_deg, "
         "best_heading_deg, turn_rate_bound_radps against omega_wheel_max_radps, guaranteed "

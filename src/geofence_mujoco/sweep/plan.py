@@ -194,8 +194,11 @@ def _plan_run(
         no_heading = infeasible is not None
         redraws = draw.redraws if sampler.redraw else None
     if infeasible is None:
-        if scenario.controller.robust.local_margin:
-            law = make_law(scenario)  # the local margin is the drawn start's own
+        if scenario.controller.robust.local_margin and (sampler.draws_position or sampler.draws_heading):
+            try:
+                law = make_law(scenario)  # the local margin is the drawn start's own
+            except ConfigError as err:
+                raise _run_error(index, labels, drawn, err) from None
         try:
             check_start(scenario, law)
         except InfeasibleStartError as err:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from geofence_mujoco.errors import one_line
+from geofence_mujoco.provenance import versions
 from geofence_mujoco.runs.runlog import write_json
 from geofence_mujoco.sweep.execute import FAILED_OUTCOMES, OUTCOMES
 from geofence_mujoco.sweep.grid import cells
@@ -124,6 +125,8 @@ def build_report(plan: SweepPlan, rows: Sequence[dict[str, Any]]) -> dict[str, A
         "groups": groups,
         "breaches": _listed(rows, ("breach",)),
         "failures": _listed(rows, FAILED_OUTCOMES),
+        # The process that wrote the report: a resumed sweep's earlier runs may have had others.
+        "versions": versions(),
     }
 
 

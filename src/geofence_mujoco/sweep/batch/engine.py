@@ -132,7 +132,8 @@ def law_key(scenario: Scenario) -> tuple:
         sensors.position_noise_std,
         sensors.heading_noise_std_deg,
         sensors.latency_steps,
-        robot.start if scenario.controller.robust.local_margin else None,
+        # The local margin is the start's own, and its nominal path starts rolling or from rest.
+        (robot.start, scenario.physics.start_at_speed) if scenario.controller.robust.local_margin else None,
     )
 
 
