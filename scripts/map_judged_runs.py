@@ -7,6 +7,9 @@ named and checked:
 
     python scripts/map_judged_runs.py scenarios/khepera_experiment.yaml \\
         reports/maps/khepera_experiment_physics --resolution 20 --headings 8 --set duration=20
+
+With ``--set physics.settle=0.2 --name judged_runs_settled.json`` the same runs start settled on
+their contacts (docs/evidence.md, the launch).
 """
 
 from __future__ import annotations
@@ -75,6 +78,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resolution", type=int, required=True, help="the map's --resolution")
     parser.add_argument("--headings", type=int, required=True, help="the map's --headings")
     parser.add_argument("--set", dest="overrides", action="append", default=[], help="the map's --set values")
+    parser.add_argument(
+        "--name", default=REPORT_NAME, help=f"report file name in map_dir (default {REPORT_NAME})"
+    )
     args = parser.parse_args(argv)
     scenario = load_scenario(args.scenario, args.overrides)
     rows = judged_runs(scenario, args.resolution, args.headings)
@@ -90,8 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         "runs": rows,
         "versions": versions(),
     }
-    (args.map_dir / REPORT_NAME).write_text(json.dumps(report, indent=1) + "\n")
-    print(f"{len(rows)} judged runs, {len(breaches)} left the fence -> {args.map_dir / REPORT_NAME}")
+    (args.map_dir / args.name).write_text(json.dumps(report, indent=1) + "\n")
+    print(f"{len(rows)} judged runs, {len(breaches)} left the fence -> {args.map_dir / args.name}")
     return 0
 
 

@@ -6,9 +6,10 @@ say little about it; this script puts every start there: positions uniform over 
 half of the fence disc (by area, 0.5 % inside it), both speeds of the evidence, the heading
 0.001 deg inside each end of the robust window, 4 s from rest (the launch is where the
 plant departs from the model most). It records the largest true |E| / delta_T and fence
-containment per run, and the worst run. Every start runs twice: from rest, as ``run`` does,
-and with ``physics.start_at_speed: true`` (the robot already rolling at v and turning at the
-first command, the paper's unicycle), which removes the launch and nothing else. The report
+containment per run, and the worst run. Every start runs three times: from rest, as ``run``
+does; from rest after :data:`SETTLE_S` on its contacts (``physics.settle``); and with
+``physics.start_at_speed: true`` (the robot already rolling at v and turning at the first
+command, the paper's unicycle), which removes the launch and nothing else. The report
 also holds an open-loop launch probe: the drive's heading deficit (the body's heading minus
 the integral of the commanded turn rate) over a launch along the speed ramp at constant
 curvature, the thing the margin's unicycle-with-lag model does not have:
@@ -44,8 +45,15 @@ EDGE_DEG = 0.001
 DURATION_S = 4.0
 """Run length [s]: the launch and the first second of turning."""
 SEED = 20261217
-LAUNCH_MODES = {"from_rest": [], "at_speed": ["physics.start_at_speed=true"]}
-"""The two launches every start runs with (extra overrides)."""
+SETTLE_S = 0.2
+"""``physics.settle`` of the settled launch [s]: the robot is still on its contacts by then."""
+LAUNCH_MODES = {
+    "from_rest": [],
+    "settled": [f"physics.settle={SETTLE_S}"],
+    "at_speed": ["physics.start_at_speed=true"],
+}
+"""The launches every start runs with (extra overrides): as ``run`` starts, settled on the
+contacts first, and already rolling."""
 PROBE_CURVATURES_PER_M = (0.0, 0.5, 1.0, 2.0)
 """Curvatures of the open-loop launch probe [1/m]: straight, the orbit's (1/r_d = 1) and either side."""
 PROBE_DURATION_S = 1.5
@@ -91,11 +99,12 @@ def edge_runs(n_positions: int) -> list[dict]:
     return rows
 
 
-def launch_probe(speed_mps: float, curvature_per_m: float) -> dict:
-    """Open loop on the experiment's robot: from rest, the forward speed rises along the robust
-    layer's ramp to ``speed_mps`` at constant curvature (omega = curvature x speed); the largest
-    heading deficit against the integral of the commanded omega, and the deficit at the end."""
-    scenario = load_scenario(SCENARIO, [f"robot.speed={speed_mps}"])
+def launch_probe(speed_mps: float, curvature_per_m: float, settle_s: float = 0.0) -> dict:
+    """Open loop on the experiment's robot: from rest (settled on its contacts for ``settle_s``),
+    the forward speed rises along the robust layer's ramp to ``speed_mps`` at constant curvature
+    (omega = curvature x speed); the largest heading deficit against the integral of the
+    commanded omega, and the deficit at the end."""
+    scenario = load_scenario(SCENARIO, [f"robot.speed={speed_mps}", f"physics.settle={settle_s}"])
     accel = ramp_accel_mps2(scenario_plant_facts(scenario), robust_parts(scenario))
     separation = scenario.robot.dimensions.wheel_separation_m
     plant = PhysicsPlant(scenario)
@@ -116,6 +125,7 @@ def launch_probe(speed_mps: float, curvature_per_m: float) -> dict:
     return {
         "speed_mps": speed_mps,
         "curvature_per_m": curvature_per_m,
+        "settle_s": settle_s,
         "ramp_accel_mps2": accel,
         "duration_s": PROBE_DURATION_S,
         "max_heading_deficit_rad": worst,
@@ -146,7 +156,12 @@ def main(argv: list[str] | None = None) -> int:
         "duration_s": DURATION_S,
         "n_runs": len(rows),
         **{mode: _tally(rows, mode) for mode in LAUNCH_MODES},
-        "launch_probe": [launch_probe(v, c) for v in SPEEDS_MPS for c in PROBE_CURVATURES_PER_M],
+        "launch_probe": [
+            launch_probe(v, c, settle)
+            for settle in (0.0, SETTLE_S)
+            for v in SPEEDS_MPS
+            for c in PROBE_CURVATURES_PER_M
+        ],
         "runs": rows,
         "versions": versions(),
     }
@@ -159,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     for p in report["launch_probe"]:
         print(
-            f"launch probe v {p['speed_mps']:g} m/s, curvature {p['curvature_per_m']:g} 1/m: largest "
+            f"launch probe v {p['speed_mps']:g} m/s, curvature {p['curvature_per_m']:g} 1/m, settled "
+            f"{p['settle_s']:g} s: largest "
             f"heading deficit {p['max_heading_deficit_rad']:.4f} rad, "
             f"at the end {p['final_heading_deficit_rad']:.4f} rad"
         )

@@ -242,6 +242,7 @@ def _paired(report: str, sweep: str, keys: tuple[str, ...]) -> str:
 
 
 MARGIN_LOCAL = "sweeps/results/margin_evidence_local/report.json"
+MARGIN_LOCAL_SETTLED = "sweeps/results/margin_evidence_local_settled/report.json"
 TUBE = "reports/local_margin_tube.json"
 
 
@@ -262,6 +263,8 @@ def margin_local() -> str:
         "local margin (`local_margin: true`)": rows_of(MARGIN_LOCAL, None),
         "the paper's law as printed": rows_of(MARGIN, "paper"),
     }
+    if (REPO / Path(MARGIN_LOCAL_SETTLED).with_name("results.parquet")).exists():
+        runs["local margin, settled starts (`physics.settle: 0.2`)"] = rows_of(MARGIN_LOCAL_SETTLED, None)
     keys = set(runs["global margin (default)"])
     if any(set(r) != keys for r in runs.values()):
         raise ValueError("the margin sweeps do not hold the same starts")
@@ -281,7 +284,7 @@ def margin_local() -> str:
             f"({len({r['sample'] for r in above})} starts) | {max(r['max_E_over_delta_T'] for r in ran):.4f} "
             f"| {min(r['min_fence_margin_m'] for r in ran):+.4f} | {100 * p95:.2f} |"
         )
-    glob, local, paper = runs.values()
+    glob, local, paper = list(runs.values())[:3]
     only = [k for k in keys if glob[k]["outcome"] == "infeasible" and local[k]["outcome"] != "infeasible"]
     neither = [k for k in keys if local[k]["outcome"] == "infeasible"]
     breached = {
@@ -406,12 +409,21 @@ def _headline_local_note() -> str:
     above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
     if not above:
         return ""
-    return (
+    text = (
         f"\n\nWith the local margin, {len(above)} of the {len(ran)} runs went above delta_T (largest "
         f"|E| / delta_T {max(r['max_E_over_delta_T'] for r in above):.4f}), at the launch from rest, and "
         "stayed inside the fence: the local margin is not a bound "
         "([the local margin](docs/evidence.md#the-local-margin))."
     )
+    settled_file = REPO / Path(MARGIN_LOCAL_SETTLED).with_name("results.parquet")
+    if settled_file.exists():
+        settled = [r for r in pq.read_table(settled_file).to_pylist() if r["outcome"] != "infeasible"]
+        text += (
+            f" The same starts settled on their contacts first (`physics.settle: 0.2`): "
+            f"{sum(r['max_E_over_delta_T'] >= 1.0 for r in settled)} of {len(settled)} above delta_T, "
+            f"{sum(r['outcome'] == 'breach' for r in settled)} breaches."
+        )
+    return text
 
 
 CBF_LAWS = (
@@ -525,6 +537,29 @@ def map_breach() -> str:
     return "\n\n".join(lines)
 
 
+JUDGED_SETTLED = "reports/maps/khepera_experiment_physics/judged_runs_settled.json"
+
+
+def map_breach_settled() -> str:
+    """The same judged runs started settled on their contacts (``physics.settle``)."""
+    r = json.loads((REPO / JUDGED_SETTLED).read_text())
+    unsettled = {
+        (b["x_m"], b["y_m"], b["heading_deg"]) for b in json.loads((REPO / JUDGED).read_text())["breaches"]
+    }
+    again = [row for row in r["runs"] if (row["x_m"], row["y_m"], row["heading_deg"]) in unsettled]
+    text = (
+        f"The same {r['n_judged']} judged runs with `{' '.join(o for o in r['overrides'] if 'settle' in o)}` "
+        f"(`{JUDGED_SETTLED}`): {r['n_breaches']} left the fence, and the largest |E| / delta_T of any was "
+        f"{max(row['max_E_over_delta_T'] for row in r['runs']):.4f}."
+    )
+    for row in again:
+        text += (
+            f" From the start above, the settled robot's smallest fence margin was "
+            f"{row['min_fence_margin_m']:+.4f} m and its largest |E| {row['max_E_over_delta_T']:.4f} delta_T."
+        )
+    return text
+
+
 def margin_acceptance() -> str:
     """What each part of the margin costs in acceptance (``scripts/margin_acceptance.py``)."""
     r = json.loads((REPO / ACCEPTANCE).read_text())
@@ -582,35 +617,52 @@ def _sublevel_sentence(r: dict, n: int) -> str:
 
 
 def margin_edge() -> str:
-    """Starts at the very edge of the robust window, from rest and at speed, and the launch probe
-    (``scripts/margin_edge_starts.py``)."""
+    """Starts at the very edge of the robust window, from rest, settled and at speed, and the
+    launch probe (``scripts/margin_edge_starts.py``)."""
     r = json.loads((REPO / EDGE).read_text())
     rest, speed = r["from_rest"], r["at_speed"]
     w = rest["worst"]
-    turning = [p for p in r["launch_probe"] if p["curvature_per_m"] > 0]
-    straight = [p for p in r["launch_probe"] if p["curvature_per_m"] == 0]
-    lo = min(p["max_heading_deficit_rad"] for p in turning)
-    hi = max(p["max_heading_deficit_rad"] for p in turning)
-    flat = max(abs(p["max_heading_deficit_rad"]) for p in straight)
-    end_lo = min(p["final_heading_deficit_rad"] for p in turning)
-    end_hi = max(p["final_heading_deficit_rad"] for p in turning)
-    return (
+    lines = [
         f"From {r['n_runs']} starts {r['edge_deg']:g} deg inside the robust window's ends (physics, "
-        f"{r['duration_s']:g} s; `scripts/margin_edge_starts.py`, `{EDGE}`):\n\n"
+        f"{r['duration_s']:g} s; `scripts/margin_edge_starts.py`, `{EDGE}`):\n",
         f"* **from rest** (as `run` starts): the true |E| went above delta_T in "
         f"{rest['n_above_delta_T']} and left the fence in {rest['n_breaches']}; the largest |E| / "
         f"delta_T was {rest['max_E_over_delta_T']:.4f} (at v = {w['speed_mps']:g} m/s; that run's "
-        f"smallest fence margin was {w['min_fence_margin_m']:+.3f} m);\n"
+        f"smallest fence margin was {w['min_fence_margin_m']:+.3f} m);",
+    ]
+    if "settled" in r:
+        settled = r["settled"]
+        lines.append(
+            f"* **settled** (the same starts from rest after `physics.settle` on the contacts): above "
+            f"delta_T in {settled['n_above_delta_T']}, left the fence in {settled['n_breaches']}, "
+            f"largest |E| / delta_T {settled['max_E_over_delta_T']:.4f};"
+        )
+    lines.append(
         f"* **at speed** (the same starts with `physics.start_at_speed: true`, no launch): above "
         f"delta_T in {speed['n_above_delta_T']}, left the fence in {speed['n_breaches']}, largest "
-        f"|E| / delta_T {speed['max_E_over_delta_T']:.4f}.\n\n"
-        f"The open-loop launch probe in the same report: launched along the speed ramp "
-        f"({turning[0]['ramp_accel_mps2']:.2f} m/s^2) at a constant curvature of "
-        f"{min(p['curvature_per_m'] for p in turning):g} to {max(p['curvature_per_m'] for p in turning):g} "
-        f"1/m, the body fell behind the integral of the commanded turn rate by {lo:.3f} to {hi:.3f} rad "
-        f"(a straight launch: {flat:.1e} rad), and {end_lo:.3f} to {end_hi:.3f} rad of it was still there "
-        f"at the end of the probe ({turning[0]['duration_s']:g} s, a second at speed)."
+        f"|E| / delta_T {speed['max_E_over_delta_T']:.4f}.\n"
     )
+    for settle in sorted({p.get("settle_s", 0.0) for p in r["launch_probe"]}):
+        probe = [p for p in r["launch_probe"] if p.get("settle_s", 0.0) == settle]
+        turning = [p for p in probe if p["curvature_per_m"] > 0]
+        straight = [p for p in probe if p["curvature_per_m"] == 0]
+        deficits: dict[float, list[float]] = {}
+        for p in turning:
+            deficits.setdefault(p["curvature_per_m"], []).append(p["max_heading_deficit_rad"])
+        by_curvature = ", ".join(
+            f"{c:g} 1/m: {min(d):.3f} to {max(d):.3f} rad" for c, d in sorted(deficits.items())
+        )
+        start = "from an unsettled rest" if settle == 0.0 else f"settled for {settle:g} s"
+        if lines[-1].startswith("The open-loop"):
+            lines.append("")
+        lines.append(
+            f"The open-loop launch probe, {start}: launched along the speed ramp "
+            f"({turning[0]['ramp_accel_mps2']:.2f} m/s^2) at constant curvature, the body's largest lag "
+            f"behind the integral of the commanded turn rate was, by curvature, {by_curvature} (a straight "
+            f"launch: {max(abs(p['max_heading_deficit_rad']) for p in straight):.1e} rad; over "
+            f"{turning[0]['duration_s']:g} s, both speeds)."
+        )
+    return "\n".join(lines)
 
 
 def _table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> str:
@@ -1060,12 +1112,14 @@ REPORTS = (
     "reports/maps/khepera_experiment_physics_40/map.json",
     "reports/maps/khepera_experiment_physics_40_mujoco41/map.json",
     JUDGED,
+    JUDGED_SETTLED,
     MAIN,
     LONG,
     ROBUST,
     MARGIN,
     *MARGIN_PRESETS.values(),
     MARGIN_LOCAL,
+    MARGIN_LOCAL_SETTLED,
     EDGE,
     ACCEPTANCE,
     TUBE,
@@ -1179,6 +1233,7 @@ BLOCKS = {
     "margin-edge": margin_edge,
     "margin-acceptance": margin_acceptance,
     "margin-local": margin_local,
+    "map-breach-settled": map_breach_settled,
     "map-versions": map_versions,
     "batch-rerun": batch_rerun,
     "headline": headline,

@@ -123,12 +123,13 @@ def test_the_batch_plant_follows_the_scalar_plant_bit_for_bit():
         x, y, heading = plant.pose()
 
 
-@pytest.mark.parametrize("at_speed", [False, True])
-def test_each_row_starts_in_its_own_scalar_plants_state(at_speed):
+@pytest.mark.parametrize(("at_speed", "settle_s"), [(False, 0.0), (True, 0.0), (False, 0.2), (True, 0.2)])
+def test_each_row_starts_in_its_own_scalar_plants_state(at_speed, settle_s):
     """The rows' start states are made one after another on one reused ``MjData``: each must
-    still be the state a fresh ``PhysicsPlant`` of its scenario starts in, bit for bit."""
+    still be the state a fresh ``PhysicsPlant`` of its scenario starts in, bit for bit (also
+    settled on its contacts first, ``physics.settle``)."""
     raw = physics_base(1.0, {"speed": 0.5, "wheel_speed_limit": 0.814, "prealign": False})
-    raw.setdefault("physics", {})["start_at_speed"] = at_speed
+    raw.setdefault("physics", {}).update(start_at_speed=at_speed, settle=settle_s)
     starts = [(0.8, 0.1, 20.0), (-0.3, 0.6, -150.0), (0.2, -0.9, 95.0)]
     scenarios = []
     for x, y, heading_deg in starts:

@@ -222,3 +222,31 @@ def test_saturation_strategy_decides_containment_when_the_orbit_needs_more_than_
     )
     assert s.saturated_fraction > 0.9
     assert s.contained is contained, s.min_fence_margin_m
+
+
+SETTLE_HEADINGS_DEG = (110.0, 110.0048, 30.0, -70.0, 55.5, 200.1)
+"""Start headings whose first yaw answer from an unsettled rest falls on either side (found by
+probing the experiment's start position; docs/evidence.md, the launch)."""
+SETTLE = "physics.settle=0.2"
+
+
+def test_a_settled_robot_keeps_its_start_pose_and_answers_a_turn_in_its_direction():
+    """``physics.settle`` lets the robot sink onto its contacts before t = 0: x, y and the heading
+    do not move, the clock starts at 0, and the first 10 ms of a turn command from rest turn the
+    body the commanded way at every start heading."""
+    from geofence_mujoco.core.wheels import WheelCommand
+    from geofence_mujoco.physics.backend import PhysicsPlant
+
+    first = (-0.005, 0.033)  # the robust layer's first command at a band start of the evidence [m/s]
+    for heading_deg in SETTLE_HEADINGS_DEG:
+        overrides = ["robot.start.x=1.2944689652358932", "robot.start.y=0.6685520818254731"]
+        overrides.append(f"robot.start.heading_deg={heading_deg}")
+        placed = PhysicsPlant(load_scenario(SCENARIOS / "khepera_experiment.yaml", overrides))
+        settled = PhysicsPlant(load_scenario(SCENARIOS / "khepera_experiment.yaml", [*overrides, SETTLE]))
+        assert settled.pose() == placed.pose() and settled.data.time == 0.0
+        assert settled.data.qpos[2] < placed.data.qpos[2] - 5e-5, "the robot did not sink onto its contacts"
+        assert np.abs(settled.data.qvel).max() < 1e-4
+        heading0 = settled.pose()[2]
+        settled.apply(WheelCommand(*first, False))
+        settled.advance(0.01)
+        assert settled.pose()[2] - heading0 > 0.5 * (first[1] - first[0]) / 0.1054 * 0.01, heading_deg

@@ -51,6 +51,8 @@ MAX_MASS_KG = 1000.0
 MAX_GAIN = 1e6
 """Largest kappa [-] and baseline gain [1/m]."""
 MAX_SEED = 2**63 - 1
+MAX_SETTLE_S = 2.0
+"""Longest physics.settle [s]: the robot is still after about 0.2 s (qvel below 1e-5)."""
 MAX_LATENCY_STEPS = 100_000
 
 
@@ -360,6 +362,15 @@ class PhysicsSpec(Section):
     wall: bool = flag(False, doc="a real wall on the fence (the robot can hit it)")
     start_at_speed: bool = flag(
         False, doc="start rolling at robot.speed (the paper's unicycle); false: from rest, as a real robot"
+    )
+    settle: float = num(
+        0.0,
+        doc="let the robot rest on its contacts, wheels still, this long before t = 0; 0: it starts "
+        "exactly touching the floor, where its first yaw answer to a turn depends on the start "
+        "heading (docs/evidence.md, the launch)",
+        ge=0.0,
+        le=MAX_SETTLE_S,
+        unit="s",
     )
 
 

@@ -154,8 +154,9 @@ def set_start_state(
     model: mujoco.MjModel, data: mujoco.MjData, names: ArenaNames, ix: ArenaIndices, scenario: Scenario
 ) -> None:
     """Put ``data`` in the state a run of ``scenario`` starts from: reset, the robot placed at
-    its start pose, kinematics computed, and with ``physics.start_at_speed`` rolling at the
-    robot's speed (body velocity along the heading, wheels spinning at their command).
+    its start pose, kinematics computed, settled on its contacts for ``physics.settle``, and
+    with ``physics.start_at_speed`` rolling at the robot's speed (body velocity along the
+    heading, wheels spinning at their command).
 
     ``data`` may be used: the reset makes the state what a fresh ``MjData`` gets, so one
     ``MjData`` serves many starts (:class:`~.batch_plant.BatchPhysicsPlant`).
@@ -164,6 +165,14 @@ def set_start_state(
     x_m, y_m, heading_rad = start_pose(scenario)
     _place(model, data, names.root_joint, x_m, y_m, heading_rad)
     mujoco.mj_forward(model, data)
+    settle_steps = round(scenario.physics.settle / model.opt.timestep)
+    if settle_steps:
+        # Placed exactly touching the floor, the robot sinks about 0.1 mm onto its contacts in
+        # its first steps; settled, its first answer to a turn no longer depends on the start
+        # heading. The wheels hold still (ctrl 0), so x, y and the heading do not move.
+        for _ in range(settle_steps):
+            mujoco.mj_step(model, data)
+        data.time = 0.0
     if not scenario.physics.start_at_speed:
         return
     speed_mps = scenario.robot.speed
