@@ -103,7 +103,8 @@ def launch_probe(speed_mps: float, curvature_per_m: float, settle_s: float = 0.0
     """Open loop on the experiment's robot: from rest (settled on its contacts for ``settle_s``),
     the forward speed rises along the robust layer's ramp to ``speed_mps`` at constant curvature
     (omega = curvature x speed); the largest heading deficit against the integral of the
-    commanded omega, and the deficit at the end."""
+    commanded omega, the largest lead (the body turning more than commanded), and the deficit
+    at the end."""
     scenario = load_scenario(SCENARIO, [f"robot.speed={speed_mps}", f"physics.settle={settle_s}"])
     accel = ramp_accel_mps2(scenario_plant_facts(scenario), robust_parts(scenario))
     separation = scenario.robot.dimensions.wheel_separation_m
@@ -111,7 +112,7 @@ def launch_probe(speed_mps: float, curvature_per_m: float, settle_s: float = 0.0
     dt = scenario.control_period_s
     sign = math.copysign(1.0, curvature_per_m or 1.0)
     heading0 = plant.pose()[2]
-    commanded, previous, unwrapped, worst = heading0, heading0, heading0, 0.0
+    commanded, previous, unwrapped, worst, lead = heading0, heading0, heading0, 0.0, 0.0
     for k in range(round(PROBE_DURATION_S / dt)):
         v = min(speed_mps, accel * (k + 1) * dt)
         omega = curvature_per_m * v
@@ -122,6 +123,7 @@ def launch_probe(speed_mps: float, curvature_per_m: float, settle_s: float = 0.0
         unwrapped += wrap_angle(heading - previous)
         previous = heading
         worst = max(worst, sign * (commanded - unwrapped))
+        lead = max(lead, sign * (unwrapped - commanded))
     return {
         "speed_mps": speed_mps,
         "curvature_per_m": curvature_per_m,
@@ -129,6 +131,7 @@ def launch_probe(speed_mps: float, curvature_per_m: float, settle_s: float = 0.0
         "ramp_accel_mps2": accel,
         "duration_s": PROBE_DURATION_S,
         "max_heading_deficit_rad": worst,
+        "max_heading_lead_rad": lead,
         "final_heading_deficit_rad": sign * (commanded - unwrapped),
     }
 

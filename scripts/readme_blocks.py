@@ -35,6 +35,7 @@ import difflib
 import functools
 import io
 import json
+import math
 import os
 import re
 import runpy
@@ -263,8 +264,9 @@ def margin_local() -> str:
         "local margin (`local_margin: true`)": rows_of(MARGIN_LOCAL, None),
         "the paper's law as printed": rows_of(MARGIN, "paper"),
     }
-    if (REPO / Path(MARGIN_LOCAL_SETTLED).with_name("results.parquet")).exists():
-        runs["local margin, settled starts (`physics.settle: 0.2`)"] = rows_of(MARGIN_LOCAL_SETTLED, None)
+    runs[f"local margin, settled starts (`physics.settle: {_settled_sweep_settle():g}`)"] = rows_of(
+        MARGIN_LOCAL_SETTLED, None
+    )
     keys = set(runs["global margin (default)"])
     if any(set(r) != keys for r in runs.values()):
         raise ValueError("the margin sweeps do not hold the same starts")
@@ -274,7 +276,7 @@ def margin_local() -> str:
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for label, table in runs.items():
-        ran = [r for r in table.values() if r["outcome"] != "infeasible"]
+        ran = [r for r in table.values() if r["outcome"] in ("contained", "breach")]
         above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
         residual = sorted(r["final_orbit_error_m"] for r in ran)
         p95 = _p95(residual)
@@ -291,7 +293,7 @@ def margin_local() -> str:
         name: sum(paper[k]["outcome"] == "breach" for k in ks)
         for name, ks in (("only", only), ("neither", neither))
     }
-    both = [k for k in keys if glob[k]["outcome"] != "infeasible"]
+    both = [k for k in keys if glob[k]["outcome"] in ("contained", "breach")]
     same = sum(
         all(local[k][c] == glob[k][c] for c in ("outcome", "min_fence_margin_m", "final_orbit_error_m"))
         for k in both
@@ -405,7 +407,7 @@ def _headline_local_note() -> str:
     file = REPO / Path(MARGIN_LOCAL).with_name("results.parquet")
     if not file.exists():
         return ""
-    ran = [r for r in pq.read_table(file).to_pylist() if r["outcome"] != "infeasible"]
+    ran = [r for r in pq.read_table(file).to_pylist() if r["outcome"] in ("contained", "breach")]
     above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
     if not above:
         return ""
@@ -416,14 +418,20 @@ def _headline_local_note() -> str:
         "([the local margin](docs/evidence.md#the-local-margin))."
     )
     settled_file = REPO / Path(MARGIN_LOCAL_SETTLED).with_name("results.parquet")
-    if settled_file.exists():
-        settled = [r for r in pq.read_table(settled_file).to_pylist() if r["outcome"] != "infeasible"]
-        text += (
-            f" The same starts settled on their contacts first (`physics.settle: 0.2`): "
-            f"{sum(r['max_E_over_delta_T'] >= 1.0 for r in settled)} of {len(settled)} above delta_T, "
-            f"{sum(r['outcome'] == 'breach' for r in settled)} breaches."
-        )
-    return text
+    settled = [r for r in pq.read_table(settled_file).to_pylist() if r["outcome"] in ("contained", "breach")]
+    return text + (
+        f" The same starts settled on their contacts first (`physics.settle: {_settled_sweep_settle():g}`): "
+        f"{sum(r['max_E_over_delta_T'] >= 1.0 for r in settled)} of {len(settled)} above delta_T, "
+        f"{sum(r['outcome'] == 'breach' for r in settled)} breaches."
+    )
+
+
+def _settled_sweep_settle() -> float:
+    """``physics.settle`` of the settled margin sweep, read from its file."""
+    import yaml
+
+    spec = yaml.safe_load((REPO / "sweeps" / f"{Path(MARGIN_LOCAL_SETTLED).parent.name}.yaml").read_text())
+    return float(spec["set"]["physics.settle"])
 
 
 CBF_LAWS = (
@@ -543,16 +551,32 @@ JUDGED_SETTLED = "reports/maps/khepera_experiment_physics/judged_runs_settled.js
 def map_breach_settled() -> str:
     """The same judged runs started settled on their contacts (``physics.settle``)."""
     r = json.loads((REPO / JUDGED_SETTLED).read_text())
-    unsettled = {
-        (b["x_m"], b["y_m"], b["heading_deg"]) for b in json.loads((REPO / JUDGED).read_text())["breaches"]
-    }
-    again = [row for row in r["runs"] if (row["x_m"], row["y_m"], row["heading_deg"]) in unsettled]
+    base = json.loads((REPO / JUDGED).read_text())
+    settle = [o for o in r["overrides"] if o.startswith("physics.settle=")]
+    others = [o for o in r["overrides"] if not o.startswith("physics.settle=")]
+    same_map = (r["resolution"], r["headings"], others, r["n_judged"]) == (
+        base["resolution"],
+        base["headings"],
+        base["overrides"],
+        base["n_judged"],
+    )
+    if len(settle) != 1 or not same_map:
+        raise ValueError(f"{JUDGED_SETTLED} is not the map's judged runs with physics.settle alone changed")
+
+    def at(row: dict, b: dict) -> bool:
+        return (
+            math.isclose(row["x_m"], b["x_m"])
+            and math.isclose(row["y_m"], b["y_m"])
+            and math.isclose(row["heading_deg"], b["heading_deg"])
+        )
+
     text = (
-        f"The same {r['n_judged']} judged runs with `{' '.join(o for o in r['overrides'] if 'settle' in o)}` "
-        f"(`{JUDGED_SETTLED}`): {r['n_breaches']} left the fence, and the largest |E| / delta_T of any was "
+        f"The same {r['n_judged']} judged runs with `{settle[0]}` (`{JUDGED_SETTLED}`): {r['n_breaches']} "
+        f"left the fence, and the largest |E| / delta_T of any was "
         f"{max(row['max_E_over_delta_T'] for row in r['runs']):.4f}."
     )
-    for row in again:
+    for b in base["breaches"]:
+        (row,) = [row for row in r["runs"] if at(row, b)]
         text += (
             f" From the start above, the settled robot's smallest fence margin was "
             f"{row['min_fence_margin_m']:+.4f} m and its largest |E| {row['max_E_over_delta_T']:.4f} delta_T."
@@ -646,11 +670,13 @@ def margin_edge() -> str:
         probe = [p for p in r["launch_probe"] if p.get("settle_s", 0.0) == settle]
         turning = [p for p in probe if p["curvature_per_m"] > 0]
         straight = [p for p in probe if p["curvature_per_m"] == 0]
-        deficits: dict[float, list[float]] = {}
+        lags: dict[float, list[float]] = {}
+        leads: dict[float, list[float]] = {}
         for p in turning:
-            deficits.setdefault(p["curvature_per_m"], []).append(p["max_heading_deficit_rad"])
+            lags.setdefault(p["curvature_per_m"], []).append(p["max_heading_deficit_rad"])
+            leads.setdefault(p["curvature_per_m"], []).append(p.get("max_heading_lead_rad", 0.0))
         by_curvature = ", ".join(
-            f"{c:g} 1/m: {min(d):.3f} to {max(d):.3f} rad" for c, d in sorted(deficits.items())
+            f"{c:g} 1/m: lag {max(lags[c]):.3f}, lead {max(leads[c]):.3f} rad" for c in sorted(lags)
         )
         start = "from an unsettled rest" if settle == 0.0 else f"settled for {settle:g} s"
         if lines[-1].startswith("The open-loop"):
@@ -658,9 +684,10 @@ def margin_edge() -> str:
         lines.append(
             f"The open-loop launch probe, {start}: launched along the speed ramp "
             f"({turning[0]['ramp_accel_mps2']:.2f} m/s^2) at constant curvature, the body's largest lag "
-            f"behind the integral of the commanded turn rate was, by curvature, {by_curvature} (a straight "
+            f"behind the integral of the commanded turn rate and its largest lead ahead of it were, by "
+            f"curvature and over both speeds, {by_curvature} (a straight "
             f"launch: {max(abs(p['max_heading_deficit_rad']) for p in straight):.1e} rad; over "
-            f"{turning[0]['duration_s']:g} s, both speeds)."
+            f"{turning[0]['duration_s']:g} s)."
         )
     return "\n".join(lines)
 

@@ -232,21 +232,30 @@ SETTLE = "physics.settle=0.2"
 
 def test_a_settled_robot_keeps_its_start_pose_and_answers_a_turn_in_its_direction():
     """``physics.settle`` lets the robot sink onto its contacts before t = 0: x, y and the heading
-    do not move, the clock starts at 0, and the first 10 ms of a turn command from rest turn the
-    body the commanded way at every start heading."""
+    stay, the clock starts at 0, and the first 10 ms of a turn command from rest turn the body
+    the commanded way at every start heading probed. Unsettled, some of the same headings turn
+    it the other way first (what the key is for)."""
     from geofence_mujoco.core.wheels import WheelCommand
     from geofence_mujoco.physics.backend import PhysicsPlant
 
     first = (-0.005, 0.033)  # the robust layer's first command at a band start of the evidence [m/s]
+    turn_rad = (first[1] - first[0]) / 0.1054 * 0.01  # the commanded turn over 10 ms
+
+    def first_turn(plant):
+        heading0 = plant.pose()[2]
+        plant.apply(WheelCommand(*first, False))
+        plant.advance(0.01)
+        return plant.pose()[2] - heading0
+
+    against = 0
     for heading_deg in SETTLE_HEADINGS_DEG:
         overrides = ["robot.start.x=1.2944689652358932", "robot.start.y=0.6685520818254731"]
         overrides.append(f"robot.start.heading_deg={heading_deg}")
         placed = PhysicsPlant(load_scenario(SCENARIOS / "khepera_experiment.yaml", overrides))
         settled = PhysicsPlant(load_scenario(SCENARIOS / "khepera_experiment.yaml", [*overrides, SETTLE]))
-        assert settled.pose() == placed.pose() and settled.data.time == 0.0
+        assert settled.pose() == pytest.approx(placed.pose(), abs=1e-9) and settled.data.time == 0.0
         assert settled.data.qpos[2] < placed.data.qpos[2] - 5e-5, "the robot did not sink onto its contacts"
         assert np.abs(settled.data.qvel).max() < 1e-4
-        heading0 = settled.pose()[2]
-        settled.apply(WheelCommand(*first, False))
-        settled.advance(0.01)
-        assert settled.pose()[2] - heading0 > 0.5 * (first[1] - first[0]) / 0.1054 * 0.01, heading_deg
+        assert first_turn(settled) > 0.5 * turn_rad, heading_deg
+        against += first_turn(placed) < 0.0
+    assert against > 0, "no probed heading turns against the command unsettled: the headings lost their point"

@@ -52,7 +52,7 @@ MAX_GAIN = 1e6
 """Largest kappa [-] and baseline gain [1/m]."""
 MAX_SEED = 2**63 - 1
 MAX_SETTLE_S = 2.0
-"""Longest physics.settle [s]: the robot is still after about 0.2 s (qvel below 1e-5)."""
+"""Longest physics.settle [s]: at the default timestep the robot is nearly still after 0.2 s."""
 MAX_LATENCY_STEPS = 100_000
 
 

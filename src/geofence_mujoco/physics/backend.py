@@ -165,14 +165,22 @@ def set_start_state(
     x_m, y_m, heading_rad = start_pose(scenario)
     _place(model, data, names.root_joint, x_m, y_m, heading_rad)
     mujoco.mj_forward(model, data)
-    settle_steps = round(scenario.physics.settle / model.opt.timestep)
-    if settle_steps:
-        # Placed exactly touching the floor, the robot sinks about 0.1 mm onto its contacts in
-        # its first steps; settled, its first answer to a turn no longer depends on the start
-        # heading. The wheels hold still (ctrl 0), so x, y and the heading do not move.
+    settle_steps = math.ceil(scenario.physics.settle / model.opt.timestep - 1e-9)
+    if settle_steps > 0:
+        # Placed exactly touching the floor, the robot sinks a fraction of a millimetre onto its
+        # contacts in its first steps, and meanwhile its answer to a turn depends on the start
+        # heading. The wheels hold still (ctrl 0), so x, y and the heading stay (to 1e-9 m and
+        # 1e-7 rad at the timesteps the tests probe).
         for _ in range(settle_steps):
             mujoco.mj_step(model, data)
+        if data.warning.number.any():
+            raise SimulationError(
+                f"the physics diverged while the robot settled (physics.settle = "
+                f"{scenario.physics.settle:g} s): MuJoCo warned and reset the state; lower "
+                "physics.timestep or physics.settle"
+            )
         data.time = 0.0
+        mujoco.mj_forward(model, data)
     if not scenario.physics.start_at_speed:
         return
     speed_mps = scenario.robot.speed
