@@ -247,6 +247,72 @@ MARGIN_LOCAL_SETTLED = "sweeps/results/margin_evidence_local_settled/report.json
 TUBE = "reports/local_margin_tube.json"
 
 
+MARGIN_SETTLED_PRESETS = {
+    name: f"sweeps/results/margin_evidence_{name}_settled/report.json" for name in MARGIN_PRESETS
+}
+ABOVE_ROWS = (
+    # (row, results of, rows where)
+    ("Khepera IV, global margin", MARGIN, {"law": "robust"}),
+    ("Khepera IV, local margin", MARGIN_LOCAL, {}),
+    ("Khepera IV, local margin, settled", MARGIN_LOCAL_SETTLED, {}),
+    *(
+        row
+        for name in MARGIN_PRESETS
+        for row in (
+            (f"{name}, global margin", MARGIN_PRESETS[name], {}),
+            (f"{name}, global margin, settled", MARGIN_SETTLED_PRESETS[name], {}),
+        )
+    ),
+)
+"""The robust rows of the margin evidence, from an unsettled rest and settled (``physics.settle``)."""
+
+
+def _above_runs() -> list[tuple[str, str, list[dict]]]:
+    """(row, report, the runs that ran) of each row of :data:`ABOVE_ROWS`."""
+    import pyarrow.parquet as pq
+
+    out = []
+    for label, report, where in ABOVE_ROWS:
+        table = pq.read_table(REPO / Path(report).with_name("results.parquet")).to_pylist()
+        ran = [
+            r
+            for r in table
+            if r["outcome"] in ("contained", "breach") and all(r[k] == v for k, v in where.items())
+        ]
+        out.append((label, report, ran))
+    return out
+
+
+def margin_above() -> str:
+    """Per robust row of the margin evidence: how many runs took the true |E| above delta_T."""
+
+    rows = []
+    for label, report, ran in _above_runs():
+        above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
+        lowest = f"{min(r['E0'] / r['delta_T'] for r in above):.3f}" if above else "-"
+        rows.append(
+            (
+                label,
+                str(len(ran)),
+                str(sum(r["outcome"] == "breach" for r in ran)),
+                f"{len(above)} ({len({r['sample'] for r in above})} starts)",
+                f"{max(r['max_E_over_delta_T'] for r in ran):.4f}",
+                lowest,
+                f"`{Path(report).parent.name}`",
+            )
+        )
+    header = (
+        "robust row",
+        "runs",
+        "breaches",
+        "runs above delta_T",
+        "largest \\|E\\| / delta_T",
+        "smallest \\|E(0)\\| / delta_T of those",
+        "sweep",
+    )
+    return _table(header, rows)
+
+
 def margin_local() -> str:
     """The global and the local margin side by side on the same starts, with the paper's law."""
     import pyarrow.parquet as pq
@@ -401,29 +467,26 @@ def headline() -> str:
 
 
 def _headline_local_note() -> str:
-    """Under the headline: what the local margin's runs did to |E| (its own claim), not only the fence."""
-    import pyarrow.parquet as pq
+    """Under the headline: the robust rows whose runs took |E| above delta_T (the margin's own
+    claim, not only the fence), from an unsettled rest and settled (:data:`ABOVE_ROWS`)."""
 
-    file = REPO / Path(MARGIN_LOCAL).with_name("results.parquet")
-    if not file.exists():
-        return ""
-    ran = [r for r in pq.read_table(file).to_pylist() if r["outcome"] in ("contained", "breach")]
-    above = [r for r in ran if r["max_E_over_delta_T"] >= 1.0]
+    counts = [
+        (label, sum(r["max_E_over_delta_T"] >= 1.0 for r in ran), len(ran)) for label, _, ran in _above_runs()
+    ]
+    unsettled = [c for c in counts if not c[0].endswith("settled")]
+    settled = [c for c in counts if c[0].endswith("settled")]
+    above = "; ".join(f"{label} {n} of {m}" for label, n, m in unsettled if n)
     if not above:
         return ""
-    text = (
-        f"\n\nWith the local margin, {len(above)} of the {len(ran)} runs went above delta_T (largest "
-        f"|E| / delta_T {max(r['max_E_over_delta_T'] for r in above):.4f}), at the launch from rest, and "
-        "stayed inside the fence: the local margin is not a bound "
-        "([the local margin](docs/evidence.md#the-local-margin))."
+    return (
+        "\n\nNo run of the Möbius robust rows above left the fence, but from an unsettled rest "
+        f"some took |E| above delta_T, which the margin claims to prevent: {above}. Settled on their "
+        f"contacts first (`physics.settle: {_settled_sweep_settle():g}`), {sum(n for _, n, _ in settled)} of "
+        f"{sum(m for _, _, m in settled)} runs did ([the evidence]({EVIDENCE_MARGIN_LINK}))."
     )
-    settled_file = REPO / Path(MARGIN_LOCAL_SETTLED).with_name("results.parquet")
-    settled = [r for r in pq.read_table(settled_file).to_pylist() if r["outcome"] in ("contained", "breach")]
-    return text + (
-        f" The same starts settled on their contacts first (`physics.settle: {_settled_sweep_settle():g}`): "
-        f"{sum(r['max_E_over_delta_T'] >= 1.0 for r in settled)} of {len(settled)} above delta_T, "
-        f"{sum(r['outcome'] == 'breach' for r in settled)} breaches."
-    )
+
+
+EVIDENCE_MARGIN_LINK = "docs/evidence.md#the-sampled-data-margin-the-robust-layer-against-the-papers-law"
 
 
 def _settled_sweep_settle() -> float:
@@ -1147,6 +1210,7 @@ REPORTS = (
     *MARGIN_PRESETS.values(),
     MARGIN_LOCAL,
     MARGIN_LOCAL_SETTLED,
+    *MARGIN_SETTLED_PRESETS.values(),
     EDGE,
     ACCEPTANCE,
     TUBE,
@@ -1260,6 +1324,7 @@ BLOCKS = {
     "margin-edge": margin_edge,
     "margin-acceptance": margin_acceptance,
     "margin-local": margin_local,
+    "margin-above": margin_above,
     "map-breach-settled": map_breach_settled,
     "map-versions": map_versions,
     "batch-rerun": batch_rerun,
