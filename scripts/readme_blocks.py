@@ -463,10 +463,10 @@ def headline() -> str:
             )
         )
     header = ("law, robot", "starts", "accepted", "breaches", "residual p95 [cm]", "sweep")
-    return _table(header, rows) + _headline_local_note()
+    return _table(header, rows) + _headline_above_note()
 
 
-def _headline_local_note() -> str:
+def _headline_above_note() -> str:
     """Under the headline: the robust rows whose runs took |E| above delta_T (the margin's own
     claim, not only the fence), from an unsettled rest and settled (:data:`ABOVE_ROWS`)."""
 

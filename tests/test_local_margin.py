@@ -25,6 +25,7 @@ from geofence_mujoco.loop.assembly import (
     robust_parts,
     robust_setup,
     scenario_plant_facts,
+    start_pose,
 )
 from geofence_mujoco.loop.local_margin import DEFAULT_ALLOWANCE, Allowance, pole_distance_over_disc
 from geofence_mujoco.runs.check_report import a_priori, format_report
@@ -123,7 +124,7 @@ def test_the_local_margin_serves_only_the_starts_the_global_margin_refuses():
     band = _band_start(base, *BAND_XY, 0.5)
     local = robust_setup(band)
     law = make_law(band, local)
-    error0 = abs(complex(law.transformed_state(*_start(band)).error))
+    error0 = abs(complex(law.transformed_state(*start_pose(band)).error))
     assert law.delta_T - glob.margin.total < error0 < local.delta_robust
     assert local.local is not None and local.margin.total < local.margin_global.total == glob.margin.total
     assert local.local.pole_distance_max < local.local.pole_distance_whole
@@ -139,11 +140,6 @@ def test_the_local_margin_serves_only_the_starts_the_global_margin_refuses():
         check_start(off, make_law(off))
     outside = _band_start(base, *BAND_XY, -0.5)
     assert robust_setup(outside).local is None
-
-
-def _start(scenario):
-    s = scenario.robot.start
-    return s.x, s.y, math.radians(s.heading_deg)
 
 
 def test_check_says_what_the_local_margin_does_for_the_start():
@@ -271,7 +267,7 @@ def test_a_sweep_plans_each_start_with_its_own_margin(tmp_path):
     for run in plan.runs:
         setup = robust_setup(run.scenario)
         law = make_law(run.scenario, setup)
-        error0 = abs(complex(law.transformed_state(*_start(run.scenario)).error))
+        error0 = abs(complex(law.transformed_state(*start_pose(run.scenario)).error))
         assert (run.infeasible is None) == (error0 < setup.delta_robust), run.index
         local += setup.local is not None
     assert local > 0

@@ -203,10 +203,10 @@ def _local_margin(
     level: float,
     allowance: Allowance,
 ) -> LocalMargin | None:
-    """The start's local margin (``loop.local_margin``) where the global one refuses it (|E(0)| >=
-    ``level``, the global delta') and the paper's law accepts it (|E(0)| < delta_T); else None."""
+    """The start's local margin (``loop.local_margin``) where it acts (:func:`in_local_band`);
+    else None."""
     start = start_pose(scenario)
-    if not level <= abs(complex(law.transformed_state(*start).error)) < law.delta_T:
+    if not in_local_band(scenario, law, level):
         return None
     cap = max_gain if parts["gain_cap"] else math.inf
 
@@ -226,6 +226,12 @@ def _local_margin(
         hold_s=scenario.control_period_s,
         allowance=allowance,
     )
+
+
+def in_local_band(scenario: Scenario, law: MobiusLaw, level: float) -> bool:
+    """Whether the scenario's start is one the local margin acts on: the global margin refuses
+    it (|E(0)| >= ``level``, the global delta') and the paper's law accepts it (|E(0)| < delta_T)."""
+    return level <= abs(complex(law.transformed_state(*start_pose(scenario)).error)) < law.delta_T
 
 
 def nominal_path(

@@ -17,6 +17,7 @@ from geofence_mujoco.loop.assembly import (
     ROBUST_PARTS,
     RobustSetup,
     cbf_setup,
+    in_local_band,
     make_cbf_law,
     make_law,
     robust_setup,
@@ -160,9 +161,7 @@ def local_margin_warnings(scenario: Scenario, setup: RobustSetup) -> list[str]:
             f"({allowance.tube_m:g} m tube, {allowance.band_time_factor:g} x band + "
             f"{allowance.band_time_extra_s:g} s), not a bound"
         ]
-    law = make_law(scenario, setup)
-    error0 = abs(complex(law.transformed_state(*start_pose(scenario)).error))
-    if setup.delta_robust <= error0 < law.delta_T:
+    if in_local_band(scenario, make_law(scenario, setup), setup.delta_robust):
         return [
             "the local margin gives this start none: its nominal path leaves no room below delta_T, "
             f"or does not fall to the global delta' within {LOCAL_HORIZON_S:g} s"
